@@ -1,0 +1,24 @@
+# The two set-up commands of the README. Both bootstrap .venv/ (Python 3.12) on first use.
+VENV := .venv
+PY := $(VENV)/bin/python
+export MUJOCO_GL ?= egl
+export HF_HUB_OFFLINE := 1
+
+.PHONY: venv demo test lint bench
+
+venv:
+	@bash scripts/bootstrap.sh
+
+## demo: install, then run the main job
+demo: venv
+	$(PY) benchmarks/selection.py
+
+## test: install, then run the test suite and the linter
+test: venv
+	$(VENV)/bin/ruff check kdpe_gym tests benchmarks
+	$(VENV)/bin/ruff format --check kdpe_gym tests benchmarks
+	$(PY) -m pytest
+
+lint: venv
+	$(VENV)/bin/ruff check --fix kdpe_gym tests benchmarks
+	$(VENV)/bin/ruff format kdpe_gym tests benchmarks

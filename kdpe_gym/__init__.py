@@ -1,0 +1,6 @@
+"""kdpe-gym: Gymnasium environments, LeRobot dataset adapters and KDPE trajectory selection.
+
+Importing the package registers every environment id with Gymnasium (namespace ``kdpe_gym``).
+"""
+
+__version__ = "0.1.0"

@@ -1,0 +1,1 @@
+"""Demonstrations: scripted operators, LeRobot-format datasets, robomimic HDF5 conversion."""

@@ -1,0 +1,1 @@
+"""Policy wrappers: population samplers joined with selectors (DP, KDPE, Tr-KDPE, KDPE-OOD)."""
