@@ -33,7 +33,9 @@ QuaternionOrder = Literal["xyzw", "wxyz"]
 _DEGENERATE_EPS = 1e-6
 
 
-def _to_tensor(x: np.ndarray | torch.Tensor) -> tuple[torch.Tensor, Callable[[torch.Tensor], Array]]:
+def _to_tensor(
+    x: np.ndarray | torch.Tensor,
+) -> tuple[torch.Tensor, Callable[[torch.Tensor], Array]]:
     """View ``x`` as a float tensor and return a function that converts results back."""
     if isinstance(x, torch.Tensor):
         t = x if x.is_floating_point() else x.to(torch.get_default_dtype())

@@ -1,0 +1,38 @@
+"""KDPE's selection core: action layouts, the manifold-aware kernel, and the four selectors.
+
+Selectors know nothing about environments or models: they take a population of sampled
+trajectories (numpy or torch, any device) and return which one to execute and why.
+"""
+
+from kdpe_gym.selection.kernel import Bandwidths, density, log_density, log_kernel
+from kdpe_gym.selection.layout import ActionLayout, ArmLayout, RotationRepr
+from kdpe_gym.selection.selectors import (
+    SELECTORS,
+    KDPEOODSelector,
+    KDPESelector,
+    Selection,
+    Selector,
+    TrKDPESelector,
+    UniformSelector,
+    make_selector,
+    trajectory_log_density,
+)
+
+__all__ = [
+    "SELECTORS",
+    "ActionLayout",
+    "ArmLayout",
+    "Bandwidths",
+    "KDPEOODSelector",
+    "KDPESelector",
+    "RotationRepr",
+    "Selection",
+    "Selector",
+    "TrKDPESelector",
+    "UniformSelector",
+    "density",
+    "log_density",
+    "log_kernel",
+    "make_selector",
+    "trajectory_log_density",
+]
