@@ -1,0 +1,106 @@
+"""A wrapper that lets a vector env run one benchmark episode per slot, safely.
+
+In a benchmark each vector-env slot plays exactly the episode it is given, then waits for the
+runner to start the next one. :class:`EpisodeGuard` makes that possible:
+
+- the end of an episode is reported in ``info`` (``episode_end``, ``terminated``,
+  ``truncated``) instead of the step's flags, so the vector env never auto-resets a slot; after
+  the end the slot is frozen (steps return the last observation without simulating);
+- an exception raised by the env becomes ``info["error"]`` and ends the episode, so one
+  crashing episode is recorded instead of killing the run;
+- success at any step is remembered (``info["success_any"]``), as the thesis counts it;
+- with ``reset(options={"video_path": PATH})`` the episode is rendered and written as an MP4
+  by this process (frames never travel between processes).
+"""
+
+from __future__ import annotations
+
+import traceback
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+
+class EpisodeGuard(gym.Wrapper):
+    """See the module docstring. Wrap the outermost env (outside ``TimeLimit``)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self._ended = True
+        self._last_obs: Any = None
+        self._success = False
+        self._steps = 0
+        self._frames: list[np.ndarray] = []
+        self._video_path: Path | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        options = dict(options or {})
+        video = options.pop("video_path", None)
+        self._frames = []
+        self._video_path = Path(video) if video else None
+        self._steps = 0
+        try:
+            obs, info = self.env.reset(seed=seed, options=options or None)
+        except Exception as err:  # recorded, not raised: the run goes on
+            self._ended = True
+            self._last_obs = self.observation_space.sample() * 0
+            return self._last_obs, {"episode_end": True, "error": _describe(err)}
+        self._ended = False
+        self._last_obs = obs
+        self._success = bool(info.get("is_success", False))
+        self._capture()
+        return obs, dict(info, episode_end=False, success_any=self._success)
+
+    def step(self, action):
+        if self._ended:
+            return self._last_obs, 0.0, False, False, {"idle": True}
+        try:
+            obs, reward, terminated, truncated, info = self.env.step(action)
+        except Exception as err:  # recorded, not raised: the run goes on
+            self._ended = True
+            self._flush_video()
+            info = {"episode_end": True, "error": _describe(err), "steps": self._steps}
+            return self._last_obs, 0.0, False, False, dict(info, success_any=self._success)
+        self._steps += 1
+        self._last_obs = obs
+        self._success = self._success or bool(info.get("is_success", False))
+        self._capture()
+        ended = bool(terminated or truncated)
+        info = dict(
+            info,
+            episode_end=ended,
+            terminated=bool(terminated),
+            truncated=bool(truncated),
+            success_any=self._success,
+            steps=self._steps,
+        )
+        if ended:
+            self._ended = True
+            self._flush_video()
+        return obs, float(reward), False, False, info
+
+    def _capture(self) -> None:
+        if self._video_path is not None:
+            frame = self.env.render()
+            if frame is not None:
+                self._frames.append(np.asarray(frame, dtype=np.uint8))
+
+    def _flush_video(self) -> None:
+        if self._video_path is None or not self._frames:
+            return
+        import imageio.v2 as imageio
+
+        fps = self.env.metadata.get("render_fps", 20)
+        self._video_path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self._video_path.with_name(self._video_path.stem + ".partial.mp4")
+        imageio.mimsave(tmp, self._frames, fps=fps, macro_block_size=1)
+        tmp.replace(self._video_path)
+        self._frames = []
+
+
+def _describe(err: BaseException) -> str:
+    last = traceback.extract_tb(err.__traceback__)[-1:] if err.__traceback__ else []
+    where = f" at {last[0].filename}:{last[0].lineno}" if last else ""
+    return f"{type(err).__name__}: {err}{where}"

@@ -1,0 +1,76 @@
+"""The work of a benchmark run as a list of episodes, each with its seeds fixed in advance."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from kdpe_gym.benchmark.config import BenchConfig, CheckpointSpec
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One rollout: which policy, which selector, which scene and which noise.
+
+    ``env_seed`` is the scene (the same for every method); the diffusion noise of decision k is
+    derived from (``env_seed``, k) by the policy, so it is shared by every method too;
+    ``selector_seed`` drives stochastic selectors and differs between repeats.
+    """
+
+    task: str
+    env_id: str
+    quality: str
+    checkpoint: str
+    method: str
+    repeat: int
+    episode: int
+    env_seed: int
+    selector_seed: int
+
+    @property
+    def key(self) -> tuple[str, str, str, str, int, int]:
+        """Identifies the episode in the results store (resume skips finished keys)."""
+        return (self.env_id, self.quality, self.checkpoint, self.method, self.repeat, self.episode)
+
+    @property
+    def group(self) -> tuple[str, str, str, str, int]:
+        """Episodes that share one policy instance and one vector env."""
+        return (self.env_id, self.quality, self.checkpoint, self.method, self.repeat)
+
+    def to_dict(self) -> dict:
+        """The spec as a plain dict (stored in each record)."""
+        return asdict(self)
+
+
+def selector_seed(base_seed: int, method: str, repeat: int) -> int:
+    """Seed of a stochastic selector's repeat: independent of the env and noise streams."""
+    tag = sum(ord(c) << (8 * i) for i, c in enumerate(method[:8]))
+    state = np.random.SeedSequence([base_seed, tag, repeat, 2]).generate_state(1)
+    return int(state[0])
+
+
+def plan_episodes(config: BenchConfig) -> list[EpisodeSpec]:
+    """Every episode of the run, in a fixed order (checkpoint, method, repeat, episode)."""
+    specs: list[EpisodeSpec] = []
+    checkpoints: tuple[CheckpointSpec, ...] = config.checkpoints
+    for ckpt in checkpoints:
+        env_id = config.env_id(ckpt.task)
+        for method in config.methods:
+            for repeat in range(config.repeats_for(method)):
+                seed = selector_seed(config.base_seed, method, repeat)
+                for episode in range(config.episodes):
+                    specs.append(
+                        EpisodeSpec(
+                            task=ckpt.task,
+                            env_id=env_id,
+                            quality=ckpt.quality,
+                            checkpoint=ckpt.path,
+                            method=method,
+                            repeat=repeat,
+                            episode=episode,
+                            env_seed=config.base_seed + episode,
+                            selector_seed=seed,
+                        )
+                    )
+    return specs
