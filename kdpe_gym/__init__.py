@@ -3,4 +3,8 @@
 Importing the package registers every environment id with Gymnasium (namespace ``kdpe_gym``).
 """
 
+from kdpe_gym.registry import register_envs
+
 __version__ = "0.1.0"
+
+register_envs()

@@ -191,19 +191,34 @@ def matrix_to_quaternion(matrix: Array, *, order: QuaternionOrder = "xyzw") -> A
     return back(_from_wxyz(_matrix_to_quat_wxyz(t), order))
 
 
-def canonicalize_quaternion(quaternion: Array, *, order: QuaternionOrder = "xyzw") -> Array:
-    """The same rotations as unit quaternions with a non-negative scalar part.
+def canonicalize_quaternion(
+    quaternion: Array,
+    *,
+    order: QuaternionOrder = "xyzw",
+    reference: Array | None = None,
+) -> Array:
+    """The same rotations as unit quaternions on one fixed hemisphere.
 
     ``q`` and ``-q`` are one rotation; robosuite returns either sign. A policy fed raw
-    quaternions sees jumps where the sign flips, so observations are canonicalised.
+    quaternions sees jumps where the sign flips, so observations are canonicalised. By default
+    the hemisphere is w >= 0, which is continuous near the identity. For orientations that
+    live far from the identity (a top-down gripper is a half-turn about x, w ≈ 0), pass the
+    typical orientation as ``reference`` (same order): the sign is then chosen so that
+    ``dot(q, reference) >= 0``, continuous everywhere except half a turn away from it.
     """
     _check_order(order)
     t, back = _to_tensor(quaternion)
     _check_last_dims(t, (4,), "a quaternion")
     _check_quat_norm(t)
-    q = _to_wxyz(t, order)
-    q = _canonical_wxyz(q / torch.linalg.vector_norm(q, dim=-1, keepdim=True))
-    return back(_from_wxyz(q, order))
+    q = t / torch.linalg.vector_norm(t, dim=-1, keepdim=True)
+    if reference is None:
+        q = _from_wxyz(_canonical_wxyz(_to_wxyz(q, order)), order)
+    else:
+        ref, _ = _to_tensor(reference)
+        _check_last_dims(ref, (4,), "a reference quaternion")
+        dot = (q * ref.to(q.dtype)).sum(-1, keepdim=True)
+        q = torch.where(dot < 0, -q, q)
+    return back(q)
 
 
 def _quat_wxyz_to_axis_angle(q: torch.Tensor) -> torch.Tensor:

@@ -168,3 +168,16 @@ def test_bad_shapes_and_orders_raise():
         quaternion_to_matrix(np.array([0, 0, 0, 1.0]), order="zyxw")
     with pytest.raises(ValueError, match="zero-norm quaternion"):
         quaternion_to_matrix(np.zeros(4))
+
+
+def test_canonicalize_quaternion_around_a_reference():
+    # A top-down gripper twisting about z: w stays ≈ 0, so w >= 0 alone flips signs.
+    ref = np.array([1.0, 0.0, 0.0, 0.0])
+    rots = Rotation.from_rotvec(np.stack([np.zeros(9), np.zeros(9), np.linspace(-1, 1, 9)], 1))
+    tilt = Rotation.from_rotvec([[0.0, 0.01 * (-1) ** i, 0.0] for i in range(9)])
+    q = (rots * tilt * Rotation.from_rotvec([np.pi, 0, 0])).as_quat()
+    q = q * np.where(np.arange(9) % 2, -1, 1)[:, None]  # arbitrary signs, as robosuite gives
+    out = canonicalize_quaternion(q, reference=ref)
+    assert (out @ ref >= 0).all()
+    assert np.abs(np.diff(out, axis=0)).max() < 0.2
+    np.testing.assert_allclose(quaternion_to_matrix(out), quaternion_to_matrix(q), atol=1e-12)
