@@ -118,6 +118,13 @@ TASKS: tuple[TaskSpec, ...] = (
         perturbed_bodies=("base_", "piece_1_", "piece_2_"),
         module="kdpe_gym.envs.tasks",
     ),
+    TaskSpec(
+        name="Stack",
+        robosuite_env="Stack",
+        horizon=400,
+        perturbed_objects=("cube A", "cube B"),
+        perturbed_bodies=("cubeA_", "cubeB_"),
+    ),
 )
 """Every task; append a row to add one (MimicGen rows name ``module="kdpe_gym.envs.tasks"``)."""
 
