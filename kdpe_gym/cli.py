@@ -10,6 +10,7 @@ from collections.abc import Sequence
 # Modules that contribute sub-commands. Each defines ``register(subparsers)``, which adds its
 # parsers and sets ``func`` (called with the parsed namespace, returning an exit code).
 COMMAND_MODULES: tuple[str, ...] = (
+    "kdpe_gym.datasets.commands",
     "kdpe_gym.training.commands",
     "kdpe_gym.benchmark.commands",
 )

@@ -115,7 +115,7 @@ def csv_table(records: list[dict[str, Any]]) -> str:
     """One CSV row per cell, with every number the Markdown table summarises."""
     methods, columns, cells = build_cells(records)
     out = io.StringIO()
-    writer = csv.writer(out)
+    writer = csv.writer(out, lineterminator="\n")
     writer.writerow(
         [
             "method",

@@ -146,11 +146,14 @@ def run_group(
             slots[b] = None
             sink(record)
 
-        def start(b: int) -> None:
-            spec = pending.popleft()
+        def begin(b: int, spec: EpisodeSpec) -> None:
             slots[b] = spec
             policies[b].reset(seed=spec.env_seed)
             started[b] = time.perf_counter()
+
+        def start(b: int) -> None:
+            spec = pending.popleft()
+            begin(b, spec)
             seeds: list[int | None] = [None] * width
             seeds[b] = spec.env_seed
             mask = np.zeros(width, dtype=bool)
@@ -159,9 +162,21 @@ def run_group(
             options = {"reset_mask": mask, "video_path": str(path) if path else None}
             new_obs, infos = venv.reset(seed=seeds, options=options)
             for key, value in new_obs.items():
-                if key not in obs:
-                    obs[key] = value.copy()
                 obs[key][b] = value[b]
+            if _row(infos.get("episode_end"), infos, "episode_end", b):
+                finish(b, _info_row(infos, b))
+
+        # A vector env's first reset must include every slot; slots whose episode is filmed are
+        # then reset again on their own (same seed, same scene) to pass the video path.
+        first = [pending.popleft() for _ in range(width)]
+        new_obs, infos = venv.reset(seed=[s.env_seed for s in first])
+        obs.update({key: value.copy() for key, value in new_obs.items()})
+        for b, spec in enumerate(first):
+            if video_path(run_dir, spec, config) is not None:
+                pending.appendleft(spec)
+                start(b)
+                continue
+            begin(b, spec)
             if _row(infos.get("episode_end"), infos, "episode_end", b):
                 finish(b, _info_row(infos, b))
 

@@ -62,8 +62,11 @@ class ResultStore:
         store.run_dir.mkdir(parents=True, exist_ok=True)
         if config_path.exists() and resume and not overwrite:
             stored = json.loads(config_path.read_text())
-            if stored != config.to_json():
-                changed = sorted(k for k in stored if stored.get(k) != config.to_json().get(k))
+            wanted = json.loads(json.dumps(config.to_json()))
+            if stored != wanted:
+                changed = sorted(
+                    k for k in stored.keys() | wanted.keys() if stored.get(k) != wanted.get(k)
+                )
                 raise RunDirectoryError(
                     f"cannot resume {store.run_dir}: the run was started with different "
                     f"settings ({', '.join(changed)}); use another --out or --overwrite"

@@ -179,7 +179,8 @@ def test_crashing_env_is_recorded_and_the_run_goes_on(tiny_checkpoint, tmp_path)
         assert by_seed[seed]["success"] is False
     for seed in (10, 12):
         assert by_seed[seed]["error"] is None
-    assert "1" in markdown_table(records)
+    row = csv_table(records).strip().splitlines()[1].split(",")
+    assert row[0] == "kdpe" and row[-1] == "2"  # the CSV counts the crashed episodes
 
 
 def test_report_rebuilds_from_records(reference_run, capsys):

@@ -1,0 +1,66 @@
+"""StackThree (MimicGen): red cube A onto green cube B, then blue cube C onto A.
+
+Each cube is grasped top-down across the pair of faces whose closing line keeps the fingers
+farthest from the other cubes, and placed by servoing the held cube (not the hand) over its
+support. Strategies: (0) low transport, (1) high transport, (2) high approach, low transport.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from kdpe_gym.datasets.experts.motions import (
+    ScriptContext,
+    nearest_yaw,
+    pick,
+    place_on,
+    top_down,
+    yaw_of,
+)
+from kdpe_gym.datasets.experts.waypoints import Waypoint
+
+HALF = {"cubeA": 0.02, "cubeB": 0.025, "cubeC": 0.02}
+
+
+def script(ctx: ScriptContext) -> Iterator[Waypoint]:
+    """Waypoints that stack A on B and C on A (see the module docstring)."""
+    env = ctx.env
+    strategy = ctx.choose_strategy(3)
+    carry = env.robosuite_env.table_offset[2] + (0.22 if strategy == 1 else 0.16)
+    for held, support in (("cubeA", "cubeB"), ("cubeC", "cubeA")):
+        rotation = top_down(_clear_yaw(env, held))
+
+        def centre(name: str = held) -> np.ndarray:
+            return env.object_poses()[name][0]
+
+        yield from pick(
+            ctx,
+            centre,
+            rotation,
+            approach_height=0.14 if strategy == 2 else 0.08,
+            lift_height=0.10,
+        )
+        height = HALF[held] + HALF[support] + 0.003
+
+        def on_top(name: str = support, dz: float = height) -> np.ndarray:
+            return env.object_poses()[name][0] + np.array([0.0, 0.0, dz])
+
+        yield from place_on(ctx, held, on_top, rotation, carry_height=carry)
+
+
+def _clear_yaw(env: object, held: str) -> float:
+    """The grasp heading (one of the two face pairs) whose finger line passes farthest from
+    the other cubes."""
+    poses = env.object_poses()  # type: ignore[attr-defined]
+    centre, rot = poses[held]
+    base = nearest_yaw(yaw_of(rot), np.pi / 2)
+    others = [p[:2] - centre[:2] for n, (p, _) in poses.items() if n != held and n in HALF]
+
+    def clearance(yaw: float) -> float:
+        closing = top_down(yaw)[:2, 0]  # the fingers close along the grip site's x axis
+        return min(abs(closing[0] * o[1] - closing[1] * o[0]) for o in others)
+
+    candidates = (base, base + (np.pi / 2 if base < 0 else -np.pi / 2))
+    return max(candidates, key=clearance)

@@ -1,0 +1,1 @@
+"""Training Diffusion Policy through LeRobot: presets, normalization, the loop, the CLI."""

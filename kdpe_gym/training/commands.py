@@ -1,0 +1,65 @@
+"""``kdpe-gym train``: train Diffusion Policy on a kdpe-gym dataset through LeRobot."""
+
+from __future__ import annotations
+
+import argparse
+
+from kdpe_gym.training.presets import PRESETS, get_preset
+from kdpe_gym.training.trainer import BACKBONES, train
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``train`` sub-command."""
+    parser = subparsers.add_parser(
+        "train",
+        help="train Diffusion Policy (LeRobot) on a dataset and write a LeRobot checkpoint",
+        description=(
+            "Train LeRobot's Diffusion Policy with absolute 10-D actions (horizon 16, 2 "
+            "observation steps, 8 executed actions). The output folder is a LeRobot checkpoint "
+            "(config.json, model.safetensors, pre/post processors); rerun with --resume to "
+            "continue from its last save."
+        ),
+    )
+    parser.add_argument("--dataset", required=True, help="dataset folder (kdpe-gym collect)")
+    parser.add_argument("--out", required=True, help="checkpoint folder to write")
+    parser.add_argument(
+        "--filter",
+        action="append",
+        dest="filters",
+        help="keep only episodes matching this name (ph, mh, better, okay, worse, an operator);"
+        " repeat to require several",
+    )
+    parser.add_argument(
+        "--backbone",
+        choices=BACKBONES,
+        default="cnn",
+        help="denoiser network: cnn = LeRobot's UNet DiffusionPolicy (type 'diffusion'); "
+        "transformer = kdpe-gym's transformer denoiser (type 'diffusion_transformer')",
+    )
+    parser.add_argument("--preset", choices=sorted(PRESETS), default="cpu-small")
+    parser.add_argument("--steps", type=int, help="override the preset's number of steps")
+    parser.add_argument("--batch-size", type=int, help="override the preset's batch size")
+    parser.add_argument("--seed", type=int, help="override the preset's training seed")
+    parser.add_argument("--device", default="cpu", help="torch device (cpu, cuda, cuda:1, ...)")
+    parser.add_argument("--resume", action="store_true", help="continue the run in --out")
+    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``kdpe-gym train`` with parsed arguments; returns the exit code."""
+    preset = get_preset(args.preset).with_overrides(
+        steps=args.steps, batch_size=args.batch_size, seed=args.seed
+    )
+    out = train(
+        args.dataset,
+        args.out,
+        preset,
+        backbone=args.backbone,
+        filters=args.filters,
+        resume=args.resume,
+        device=args.device,
+        progress=not args.no_progress,
+    )
+    print(f"checkpoint written to {out}")
+    return 0

@@ -1,0 +1,52 @@
+"""Normalization statistics that do not blow near-constant dimensions up to [-1, 1].
+
+LeRobot's min-max normalization maps ``[min, max]`` to ``[-1, 1]``. For a dimension that barely
+moves in the data (the tilt components of a top-down gripper's quaternion, some rotation-6D
+entries) that range is a few millimetres wide, so sensor noise or a tiny policy error becomes a
+unit-sized signal. :func:`widen_min_max` widens every ``[min, max]`` narrower than a minimum
+range symmetrically around its midpoint before the statistics reach LeRobot's processors, so the
+checkpoint's saved stats already carry the fix and LeRobot's own normalizer needs no change.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+
+DEFAULT_MIN_RANGE = 0.1
+"""Smallest ``max - min`` kept per dimension (in the data's units: metres, rot6d entries, ...)."""
+
+
+def widen_min_max(
+    stats: Mapping[str, Mapping[str, Any]],
+    keys: Iterable[str],
+    min_range: float = DEFAULT_MIN_RANGE,
+) -> dict[str, dict[str, Any]]:
+    """A copy of ``stats`` whose ``min``/``max`` of ``keys`` span at least ``min_range``.
+
+    Dimensions already wider are untouched; narrower ones keep their midpoint. Other
+    statistics (mean, std, quantiles, counts) and other keys are copied unchanged.
+    """
+    if not np.isfinite(min_range) or min_range <= 0:
+        raise ValueError(f"min_range must be a positive number, got {min_range}")
+    out = {k: dict(v) for k, v in stats.items()}
+    for key in keys:
+        if key not in out:
+            raise KeyError(f"no statistics for {key!r}; the dataset has {sorted(stats)}")
+        entry = out[key]
+        if "min" not in entry or "max" not in entry:
+            raise KeyError(f"statistics for {key!r} lack min/max (they have {sorted(entry)})")
+        lo = np.asarray(entry["min"], dtype=np.float64)
+        hi = np.asarray(entry["max"], dtype=np.float64)
+        mid = (lo + hi) / 2
+        half = np.maximum((hi - lo) / 2, min_range / 2)
+        dtype = (
+            np.asarray(entry["min"]).dtype
+            if np.asarray(entry["min"]).dtype.kind == "f"
+            else np.float32
+        )
+        entry["min"] = (mid - half).astype(dtype)
+        entry["max"] = (mid + half).astype(dtype)
+    return out

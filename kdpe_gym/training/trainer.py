@@ -1,0 +1,322 @@
+"""Train LeRobot's Diffusion Policy on a kdpe-gym dataset and write a LeRobot checkpoint.
+
+Two denoisers (``backbone``): ``cnn`` is LeRobot's ``DiffusionPolicy`` (1-D UNet, checkpoint type
+``diffusion``); ``transformer`` is kdpe-gym's ``DiffusionTransformerPolicy`` (checkpoint type
+``diffusion_transformer``, :mod:`kdpe_gym.policies.diffusion_transformer`), the same policy with
+a time-series transformer in place of the UNet.
+
+The loop uses LeRobot's own pieces — ``LeRobotDataset`` with ``delta_timestamps`` for action
+chunks, ``DiffusionPolicy``, its pre/post processors, its optimizer and LR-scheduler presets —
+and adds what the thesis setting needs on top of LeRobot's defaults:
+
+- min-max statistics widened to a minimum range (:mod:`kdpe_gym.training.normalization`), and
+  the object state normalized too (LeRobot leaves ``ENV`` features unnormalized by default);
+- padded action steps past an episode's end masked out of the loss;
+- ``pretrained_backbone_weights=None`` (nothing is downloaded);
+- a resumable checkpoint every ``save_freq`` steps;
+- for low-dimensional datasets, training windows cut from the table held in memory
+  (:mod:`kdpe_gym.training.chunks`, same semantics as LeRobot's ``delta_timestamps``, ~100×
+  faster to fetch); image datasets go through LeRobot's ``DataLoader`` path.
+
+The output folder *is* the checkpoint: ``config.json``, ``model.safetensors`` and the policy
+pre/post processors, loadable with ``DiffusionPolicy.from_pretrained`` (or
+``DiffusionTransformerPolicy.from_pretrained``) and ``lerobot-eval --policy.path``.
+``training_state.pt`` beside them holds the optimizer, LR scheduler, step and
+random states for ``resume``. The global torch RNG is used only inside a ``fork_rng`` scope
+(LeRobot's loss draws its noise from it), so the caller's stream is left untouched.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+
+from kdpe_gym.training.chunks import InMemoryChunks
+from kdpe_gym.training.normalization import widen_min_max
+from kdpe_gym.training.presets import TrainingPreset
+
+STATE_FILE = "training_state.pt"
+RUN_FILE = "kdpe_training.json"
+BACKBONES = ("cnn", "transformer")
+STATE_KEY = "observation.state"
+ENV_STATE_KEY = "observation.environment_state"
+ACTION_KEY = "action"
+IMAGE_PREFIX = "observation.images."
+
+
+def _dataset_meta(root: Path):
+    from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
+
+    from kdpe_gym.datasets.lerobot_io import read_marker
+
+    marker = read_marker(root)
+    meta = LeRobotDatasetMetadata(marker["repo_id"], root=root)
+    return meta
+
+
+def _policy_class(backbone: str):
+    """The LeRobot policy class that trains ``backbone``."""
+    if backbone == "transformer":
+        from kdpe_gym.policies.diffusion_transformer.modeling_diffusion_transformer import (
+            DiffusionTransformerPolicy,
+        )
+
+        return DiffusionTransformerPolicy
+    from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
+
+    return DiffusionPolicy
+
+
+def build_config(meta, preset: TrainingPreset, device: str, backbone: str = "cnn"):
+    """The policy config for a dataset's features under ``preset``: a ``DiffusionConfig``
+    (``cnn``) or a ``DiffusionTransformerConfig`` (``transformer``)."""
+    from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature
+    from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+
+    features = meta.features
+    for key in (STATE_KEY, ACTION_KEY):
+        if key not in features:
+            raise ValueError(
+                f"the dataset lacks {key!r} (it has {sorted(features)}); write it with "
+                "kdpe_gym.datasets.lerobot_io.write_dataset"
+            )
+    inputs = {STATE_KEY: PolicyFeature(FeatureType.STATE, tuple(features[STATE_KEY]["shape"]))}
+    if ENV_STATE_KEY in features:
+        inputs[ENV_STATE_KEY] = PolicyFeature(
+            FeatureType.ENV, tuple(features[ENV_STATE_KEY]["shape"])
+        )
+    image_shape = None
+    for key in sorted(k for k in features if k.startswith(IMAGE_PREFIX)):
+        h, w, c = features[key]["shape"]
+        image_shape = (h, w)
+        inputs[key] = PolicyFeature(FeatureType.VISUAL, (c, h, w))
+    outputs = {ACTION_KEY: PolicyFeature(FeatureType.ACTION, tuple(features[ACTION_KEY]["shape"]))}
+    crop = None if image_shape is None else tuple(int(s * 0.9) for s in image_shape)
+    if backbone == "transformer":
+        from kdpe_gym.policies.diffusion_transformer import DiffusionTransformerConfig
+
+        config_class = DiffusionTransformerConfig
+        network = {
+            "n_layer": preset.n_layer,
+            "n_head": preset.n_head,
+            "n_emb": preset.n_emb,
+            "p_drop_emb": preset.p_drop_emb,
+            "p_drop_attn": preset.p_drop_attn,
+            "causal_attn": preset.causal_attn,
+        }
+    elif backbone == "cnn":
+        config_class = DiffusionConfig
+        network = {"down_dims": tuple(preset.down_dims)}
+    else:
+        raise ValueError(f"unknown backbone {backbone!r}; available: {list(BACKBONES)}")
+    return config_class(
+        **network,
+        input_features=inputs,
+        output_features=outputs,
+        device=device,
+        horizon=preset.horizon,
+        n_obs_steps=preset.n_obs_steps,
+        n_action_steps=preset.n_action_steps,
+        drop_n_last_frames=preset.horizon - preset.n_action_steps - preset.n_obs_steps + 1,
+        normalization_mapping={
+            "VISUAL": NormalizationMode.MEAN_STD,
+            "STATE": NormalizationMode.MIN_MAX,
+            "ENV": NormalizationMode.MIN_MAX,
+            "ACTION": NormalizationMode.MIN_MAX,
+        },
+        pretrained_backbone_weights=None,
+        use_group_norm=True,
+        crop_shape=crop,
+        noise_scheduler_type=preset.eval_scheduler,
+        num_inference_steps=preset.eval_inference_steps,
+        num_train_timesteps=preset.num_train_timesteps,
+        do_mask_loss_for_padding=preset.mask_padding,
+        optimizer_lr=preset.lr,
+        optimizer_betas=tuple(preset.betas),
+        optimizer_weight_decay=preset.weight_decay,
+        scheduler_warmup_steps=preset.warmup_steps,
+        push_to_hub=False,
+    )
+
+
+def _batches(loader) -> Iterator[dict]:
+    while True:
+        yield from loader
+
+
+def _memory_batches(
+    chunks: InMemoryChunks, batch_size: int, rng: torch.Generator
+) -> Iterator[dict]:
+    """Shuffled full batches, a new permutation each epoch."""
+    while True:
+        perm = torch.randperm(len(chunks), generator=rng)
+        for i in range(0, len(perm) - batch_size + 1, batch_size):
+            yield chunks.batch(perm[i : i + batch_size])
+
+
+def _save(out: Path, policy, preprocessor, postprocessor, state: dict, run: dict) -> None:
+    """Write the checkpoint into ``out/.saving`` then move each file into place."""
+    staging = out / ".saving"
+    if staging.exists():
+        shutil.rmtree(staging)
+    staging.mkdir(parents=True)
+    policy.save_pretrained(staging)
+    preprocessor.save_pretrained(staging)
+    postprocessor.save_pretrained(staging)
+    torch.save(state, staging / STATE_FILE)
+    (staging / RUN_FILE).write_text(json.dumps(run, indent=2))
+    for item in staging.iterdir():
+        os.replace(item, out / item.name)
+    staging.rmdir()
+
+
+def train(
+    dataset: str | Path,
+    out: str | Path,
+    preset: TrainingPreset,
+    *,
+    backbone: str = "cnn",
+    filters: str | Sequence[str] | None = None,
+    resume: bool = False,
+    device: str = "cpu",
+    num_workers: int = 0,
+    progress: bool = True,
+    on_step: Callable[[int, float], None] | None = None,
+) -> Path:
+    """Train on the dataset at ``dataset`` and write the checkpoint to ``out``; returns ``out``.
+
+    ``filters`` keeps only matching episodes (``"mh"``, ``"worse"``, an operator, ...);
+    ``resume`` continues from ``out``'s last checkpoint (same preset and data). ``on_step`` is
+    called with (step, loss) after every optimizer step.
+    """
+    from lerobot.policies.factory import make_pre_post_processors
+    from tqdm import tqdm
+
+    from kdpe_gym.datasets.lerobot_io import action_chunk_timestamps, open_dataset
+
+    if backbone not in BACKBONES:
+        raise ValueError(f"unknown backbone {backbone!r}; available: {list(BACKBONES)}")
+    root, out = Path(dataset), Path(out)
+    has_state = (out / STATE_FILE).is_file()
+    if has_state and not resume:
+        raise FileExistsError(
+            f"{out} already holds a training run; pass --resume to continue it or choose a "
+            "new --out"
+        )
+    if resume and not has_state:
+        raise FileNotFoundError(f"nothing to resume in {out} (no {STATE_FILE}); drop --resume")
+    out.mkdir(parents=True, exist_ok=True)
+
+    meta = _dataset_meta(root)
+    config = build_config(meta, preset, device, backbone)
+    policy_class = _policy_class(backbone)
+    image_keys = list(config.image_features)
+    stamps = action_chunk_timestamps(
+        preset.horizon, preset.n_obs_steps, int(meta.fps), image_keys=image_keys
+    )
+    if ENV_STATE_KEY not in config.input_features:
+        stamps.pop(ENV_STATE_KEY, None)
+    data = open_dataset(root, filters=filters, delta_timestamps=stamps)
+    if len(data) < preset.batch_size:
+        raise ValueError(
+            f"the dataset has {len(data)} frames, fewer than one batch of {preset.batch_size}; "
+            "collect more demonstrations or lower the batch size"
+        )
+    normalized = [k for k in config.input_features if not k.startswith(IMAGE_PREFIX)]
+    stats = widen_min_max(meta.stats, [*normalized, ACTION_KEY], preset.min_range)
+    run = {
+        "preset": asdict(preset),
+        "backbone": backbone,
+        "dataset": str(root.resolve()),
+        "filters": filters,
+        "episodes": int(data.num_episodes),
+        "frames": len(data),
+    }
+
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(preset.seed)
+        if resume:
+            state = torch.load(out / STATE_FILE, weights_only=False)
+            if state["preset"] != asdict(preset):
+                raise ValueError(
+                    f"{out} was trained with preset {state['preset']}, not {asdict(preset)}; "
+                    "resume with the same preset and --steps"
+                )
+            if state.get("backbone", "cnn") != backbone:
+                raise ValueError(
+                    f"{out} was trained with --backbone {state.get('backbone', 'cnn')}, not "
+                    f"{backbone}; resume with the same backbone"
+                )
+            policy = policy_class.from_pretrained(str(out))
+            preprocessor, postprocessor = make_pre_post_processors(
+                policy.config, pretrained_path=str(out)
+            )
+            torch.set_rng_state(state["torch_rng"])
+        else:
+            state = None
+            policy = policy_class(config)
+            preprocessor, postprocessor = make_pre_post_processors(config, dataset_stats=stats)
+        policy.to(device)
+        policy.train()
+        optimizer = policy.config.get_optimizer_preset().build(policy.get_optim_params())
+        lr_scheduler = policy.config.get_scheduler_preset().build(optimizer, preset.steps)
+        loader_rng = torch.Generator().manual_seed(preset.seed)
+        start = 0
+        if state is not None:
+            optimizer.load_state_dict(state["optimizer"])
+            lr_scheduler.load_state_dict(state["lr_scheduler"])
+            loader_rng.set_state(state["loader_rng"])
+            start = int(state["step"])
+        if image_keys:
+            loader = torch.utils.data.DataLoader(
+                data,
+                batch_size=preset.batch_size,
+                shuffle=True,
+                drop_last=True,
+                generator=loader_rng,
+                num_workers=num_workers,
+            )
+            batches = _batches(loader)
+        else:
+            keys = list(config.input_features)
+            chunks = InMemoryChunks(data, keys, preset.n_obs_steps, preset.horizon)
+            batches = _memory_batches(chunks, preset.batch_size, loader_rng)
+        bar = tqdm(total=preset.steps, initial=start, disable=not progress, desc="train")
+        loss_value = math.nan
+        for step in range(start, preset.steps):
+            batch = preprocessor(next(batches))
+            loss, _ = policy.forward(batch)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(policy.parameters(), 10.0)
+            optimizer.step()
+            lr_scheduler.step()
+            loss_value = float(loss.detach())
+            bar.set_postfix(loss=f"{loss_value:.4f}")
+            bar.update(1)
+            if on_step is not None:
+                on_step(step + 1, loss_value)
+            done = step + 1
+            if done % preset.save_freq == 0 or done == preset.steps:
+                payload = {
+                    "step": done,
+                    "preset": asdict(preset),
+                    "backbone": backbone,
+                    "optimizer": optimizer.state_dict(),
+                    "lr_scheduler": lr_scheduler.state_dict(),
+                    "loader_rng": loader_rng.get_state(),
+                    "torch_rng": torch.get_rng_state(),
+                    "loss": loss_value,
+                }
+                policy.eval()
+                _save(out, policy, preprocessor, postprocessor, payload, {**run, "step": done})
+                policy.train()
+        bar.close()
+    return out

@@ -1,0 +1,5 @@
+"""Training tests read datasets offline."""
+
+import os
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
