@@ -9,9 +9,9 @@ export HF_HUB_OFFLINE := 1
 venv:
 	@bash scripts/bootstrap.sh
 
-## demo: install, then run the main job
+## demo: install, then run the main job (collect ph/mh Lift demos, train, benchmark, report)
 demo: venv
-	$(PY) benchmarks/selection.py
+	$(VENV)/bin/kdpe-gym main-job --out runs/main
 
 ## test: install, then run the test suite and the linter
 test: venv

@@ -13,6 +13,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "kdpe_gym.datasets.commands",
     "kdpe_gym.training.commands",
     "kdpe_gym.benchmark.commands",
+    "kdpe_gym.main_job",
 )
 
 

@@ -57,6 +57,26 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def bench_from_args(argv: list[str]) -> str:
+    """Run ``kdpe-gym bench`` with these arguments, resuming the run in ``--out`` if it holds
+    one; returns the report."""
+    parser = argparse.ArgumentParser(prog="kdpe-gym")
+    register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["bench", *argv])
+    config = config_from_args(args)
+    resume = (Path(args.out) / "run.json").exists()
+    store = ResultStore.open(args.out, config, resume=resume)
+    run_benchmark(
+        config,
+        store,
+        workers=args.workers,
+        executor=args.executor,
+        address=args.address,
+        shard_size=args.shard_size,
+    )
+    return write_report(args.out)
+
+
 def _report(args: argparse.Namespace) -> int:
     print(write_report(args.run_dir))
     return 0

@@ -94,8 +94,13 @@ def pairwise_exponent(a: list[ArmPose], b: list[ArmPose], bandwidths: Bandwidths
     """−½ Δᵀ H⁻¹ Δ for every pair: arm poses (..., N, ·) and (..., M, ·) → (..., N, M)."""
     total = None
     for pa, pb in zip(a, b, strict=True):
-        dpos = pa.position.unsqueeze(-2) - pb.position.unsqueeze(-3)
-        quad = (dpos * dpos).sum(-1) / bandwidths.pos**2
+        # ‖t_i − t_j‖² = ‖t_i‖² + ‖t_j‖² − 2 t_i·t_j: one matrix product instead of an
+        # (N, M, 3) difference tensor. In float64 the cancellation error (~1e-16 ‖t‖²) is
+        # negligible against σ_pos².
+        sq_a = (pa.position * pa.position).sum(-1, keepdim=True)
+        sq_b = (pb.position * pb.position).sum(-1, keepdim=True).transpose(-1, -2)
+        cross = pa.position @ pb.position.transpose(-1, -2)
+        quad = (sq_a + sq_b - 2.0 * cross).clamp_min(0.0) / bandwidths.pos**2
         # tr(R_jᵀ R_i) is the Frobenius inner product of the two matrices.
         ra = pa.rotation.flatten(-2)
         rb = pb.rotation.flatten(-2)
