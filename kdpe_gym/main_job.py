@@ -36,7 +36,7 @@ class MainJobSettings:
     repeats: int = 3
     population: int = 16
     sampler: str = "ddim:10"
-    max_steps: int = 200
+    max_steps: int = 400
     videos: int = 1
     seed: int = 0
 
@@ -152,6 +152,8 @@ def run_main_job(out: Path, settings: MainJobSettings, workers: int = 1) -> str:
         settings.sampler,
         "--videos",
         str(settings.videos),
+        "--max-steps",
+        str(settings.max_steps),
         "--out",
         str(out / "bench"),
     ]
