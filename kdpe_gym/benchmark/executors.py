@@ -67,13 +67,28 @@ def run_benchmark(
     try:
         if executor == "local":
             set_torch_threads(config.threads)
-            for group in group_specs(pending):
-                run_group(group, config, workers, store.run_dir, sink)
+            for chunk in interleaved_chunks(pending, max(workers, 5)):
+                run_group(chunk, config, workers, store.run_dir, sink)
         else:
             _run_on_ray(config, pending, store.run_dir, address, shard_size, sink)
     finally:
         bar.close()
     return len(pending)
+
+
+def interleaved_chunks(pending: list[EpisodeSpec], size: int) -> list[list[EpisodeSpec]]:
+    """Chunks of ``size`` episodes of one policy each, taken round-robin over the methods and
+    repeats of a checkpoint, so an interrupted run leaves every cell with a similar number of
+    episodes. Episodes are independent of their neighbours, so the order changes no record."""
+    per_checkpoint: dict[tuple[str, str], list[list[list[EpisodeSpec]]]] = {}
+    for group in group_specs(pending):
+        chunks = [group[i : i + size] for i in range(0, len(group), max(1, size))]
+        per_checkpoint.setdefault((group[0].env_id, group[0].checkpoint), []).append(chunks)
+    order: list[list[EpisodeSpec]] = []
+    for lists in per_checkpoint.values():
+        for round_ in range(max(len(chunks) for chunks in lists)):
+            order += [chunks[round_] for chunks in lists if round_ < len(chunks)]
+    return order
 
 
 def _shards(pending: list[EpisodeSpec], size: int) -> list[list[EpisodeSpec]]:

@@ -176,13 +176,34 @@ def bar_plot(records: list[dict[str, Any]], path: Path) -> None:
     ax.set_xticks(x, columns)
     ax.set_ylabel("success rate (%)")
     ax.set_ylim(0, 105)
-    ax.legend(fontsize=8, ncols=min(4, len(methods)), loc="lower center")
+    ax.legend(
+        fontsize=8,
+        ncols=min(4, len(methods)),
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.12),
+        frameon=False,
+    )
     ax.set_title("Success rate, 95 % Wilson intervals")
     fig.tight_layout()
     tmp = path.with_name(path.stem + ".partial.png")
     fig.savefig(tmp, dpi=120)
     plt.close(fig)
     tmp.replace(path)
+
+
+def incomplete_cells(config: BenchConfig, records: list[dict[str, Any]]) -> list[str]:
+    """Cells holding fewer episodes than the config plans (an interrupted or running run)."""
+    _, _, cells = build_cells(records)
+    out = []
+    for ckpt in config.checkpoints:
+        for method in config.methods:
+            planned = config.episodes * config.repeats_for(method)
+            cell = cells.get((method, ckpt.column))
+            done = cell.episodes if cell else 0
+            if done < planned:
+                label = METHOD_LABELS.get(method, method)
+                out.append(f"{ckpt.column} {label}: {done}/{planned} episodes")
+    return out
 
 
 def settings_text(config: BenchConfig, records: list[dict[str, Any]]) -> str:
@@ -219,11 +240,18 @@ def write_report(run_dir: str | Path) -> str:
     (run_dir / "results.csv").write_text(csv_table(records))
     bar_plot(records, run_dir / "success.png")
     videos = sorted({r["video"] for r in records if r.get("video")})
+    missing = incomplete_cells(config, records)
+    status = (
+        "**Incomplete run** — cells with fewer episodes than planned: " + "; ".join(missing)
+        if missing
+        else "All planned episodes are recorded."
+    )
     text = "\n\n".join(
         [
             "# Benchmark results",
             "Success rate (%) — mean ± std over repeats [95 % Wilson interval].",
             markdown_table(records),
+            status,
             "## Settings\n" + settings_text(config, records),
             "![success rates](success.png)",
             "## Videos\n" + ("\n".join(f"- [{v}]({v})" for v in videos) or "none recorded"),

@@ -263,3 +263,15 @@ def test_bad_arguments_name_the_problem(tiny_checkpoint):
                 "/tmp/never",
             ]
         )
+
+
+def test_local_order_interleaves_methods_so_partial_runs_stay_balanced(tiny_checkpoint):
+    from kdpe_gym.benchmark.executors import interleaved_chunks
+
+    config = _config(tiny_checkpoint, episodes=10, repeats=2)
+    chunks = interleaved_chunks(plan_episodes(config), 5)
+    assert all(len({s.group for s in c}) == 1 and len(c) == 5 for c in chunks)
+    first_round = [(c[0].method, c[0].repeat) for c in chunks[:5]]
+    assert first_round == [("dp", 0), ("dp", 1), ("kdpe", 0), ("tr-kdpe", 0), ("kdpe-ood", 0)]
+    assert [s.episode for s in chunks[5]] == [5, 6, 7, 8, 9]
+    assert sorted(s.key for c in chunks for s in c) == sorted(s.key for s in plan_episodes(config))
