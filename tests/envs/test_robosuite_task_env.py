@@ -39,9 +39,11 @@ def lift_delta() -> Iterator[gym.Env]:
     env.close()
 
 
-def _rollout(env: gym.Env, seed: int, steps: int) -> list[dict[str, np.ndarray]]:
+def _rollout(
+    env: gym.Env, seed: int, steps: int, action_seed: int = 1234
+) -> list[dict[str, np.ndarray]]:
     obs, _ = env.reset(seed=seed)
-    action_rng = np.random.default_rng(1234)
+    action_rng = np.random.default_rng(action_seed)
     base = env.unwrapped.hold_action()
     trajectory = [obs]
     for _ in range(steps):

@@ -16,6 +16,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import kdpe_gym  # noqa: F401  (registers the ids)
 from kdpe_gym.envs.robosuite_env import RobosuiteTaskEnv
 from kdpe_gym.registry import task_spec
+from tests.envs.test_robosuite_task_env import _rollout as shared_rollout
 
 IDS = ["kdpe_gym/Stack-v0", "kdpe_gym/Stack-ColorShift-v0"]
 CUBES = ("cubeA", "cubeB")
@@ -124,17 +125,7 @@ def test_observation_layout(stack: gym.Env) -> None:
 
 
 def _rollout(env: gym.Env, seed: int, steps: int) -> list[dict[str, np.ndarray]]:
-    obs, _ = env.reset(seed=seed)
-    actions = np.random.default_rng(2024)
-    base = env.unwrapped.hold_action()
-    trajectory = [obs]
-    for _ in range(steps):
-        action = base.copy()
-        action[:3] += actions.uniform(-0.03, 0.03, 3)
-        action[9] = actions.uniform(-1, 1)
-        obs, *_ = env.step(action)
-        trajectory.append(obs)
-    return trajectory
+    return shared_rollout(env, seed, steps, action_seed=2024)
 
 
 def test_same_seed_same_first_observation_and_rollout(stack: gym.Env) -> None:
