@@ -470,6 +470,27 @@ def available_filters(root: str | Path) -> list[str]:
     return sorted(names)
 
 
+def _checked_filter(root: str | Path, filters: str | Sequence[str]) -> Callable[[dict], bool]:
+    """:func:`episode_filter` for ``filters`` after checking every name exists in the dataset."""
+    wanted = (filters,) if isinstance(filters, str) else tuple(filters)
+    known = available_filters(root)
+    unknown = [w for w in wanted if w not in known]
+    if unknown:
+        raise DatasetError(f"unknown episode filter(s) {unknown} for {root}; known: {known}")
+    return episode_filter(wanted)
+
+
+def filtered_episode_indices(root: str | Path, filters: str | Sequence[str]) -> list[int]:
+    """Indices of the episodes matching every name in ``filters`` (for LeRobot's
+    ``--dataset.episodes``); an unknown name raises with the list of known ones."""
+    from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
+
+    keep = _checked_filter(root, filters)
+    meta = LeRobotDatasetMetadata(read_marker(root)["repo_id"], root=Path(root))
+    meta.ensure_readable()
+    return [int(row["episode_index"]) for row in meta.episodes if keep(row)]
+
+
 def action_chunk_timestamps(
     horizon: int = 16, n_obs_steps: int = 2, fps: int = FPS, *, image_keys: Sequence[str] = ()
 ) -> dict[str, list[float]]:
@@ -502,14 +523,7 @@ def open_dataset(
 
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     marker = read_marker(root)
-    predicate = None
-    if filters is not None:
-        wanted = (filters,) if isinstance(filters, str) else tuple(filters)
-        known = available_filters(root)
-        unknown = [w for w in wanted if w not in known]
-        if unknown:
-            raise DatasetError(f"unknown episode filter(s) {unknown} for {root}; known: {known}")
-        predicate = episode_filter(wanted)
+    predicate = None if filters is None else _checked_filter(root, filters)
     return LeRobotDataset(
         marker["repo_id"],
         root=Path(root),

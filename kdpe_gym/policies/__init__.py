@@ -1,10 +1,13 @@
 """LeRobot policy types defined by kdpe-gym (importing a subpackage registers its type).
 
-- ``diffusion_transformer``: Diffusion Policy with a time-series transformer denoiser.
+- ``diffusion_transformer``: Diffusion Policy with a time-series transformer denoiser;
+- ``diffusion_min_range``: LeRobot's UNet Diffusion Policy whose min-max normalization keeps a
+  minimum range (what ``lerobot-train`` needs to train the thesis setting).
 
-``lerobot-eval --policy.discover_packages_path=kdpe_gym.policies`` imports them all.
+``lerobot-train`` / ``lerobot-eval --policy.discover_packages_path=kdpe_gym.policies`` imports
+them all.
 """
 
-from kdpe_gym.policies import diffusion_transformer
+from kdpe_gym.policies import diffusion_min_range, diffusion_transformer
 
-__all__ = ["diffusion_transformer"]
+__all__ = ["diffusion_min_range", "diffusion_transformer"]

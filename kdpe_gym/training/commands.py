@@ -7,6 +7,8 @@ import argparse
 from kdpe_gym.training.presets import PRESETS, get_preset
 from kdpe_gym.training.trainer import BACKBONES, train
 
+ENGINES = ("kdpe", "lerobot")
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``train`` sub-command."""
@@ -15,9 +17,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="train Diffusion Policy (LeRobot) on a dataset and write a LeRobot checkpoint",
         description=(
             "Train LeRobot's Diffusion Policy with absolute 10-D actions (horizon 16, 2 "
-            "observation steps, 8 executed actions). The output folder is a LeRobot checkpoint "
-            "(config.json, model.safetensors, pre/post processors); rerun with --resume to "
-            "continue from its last save."
+            "observation steps, 8 executed actions). Engine 'kdpe' (default): kdpe-gym's loop "
+            "over LeRobot's components, fast on a CPU; the output folder is a LeRobot checkpoint "
+            "(config.json, model.safetensors, pre/post processors). Engine 'lerobot': LeRobot's "
+            "own loop (lerobot-train, with accelerate); the output folder is LeRobot's run "
+            "directory. Rerun with --resume to continue from the last save."
         ),
     )
     parser.add_argument("--dataset", required=True, help="dataset folder (kdpe-gym collect)")
@@ -36,6 +40,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="denoiser network: cnn = LeRobot's UNet DiffusionPolicy (type 'diffusion'); "
         "transformer = kdpe-gym's transformer denoiser (type 'diffusion_transformer')",
     )
+    parser.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default="kdpe",
+        help="kdpe = kdpe-gym's loop (in-memory low-dim windows, fastest on CPU); lerobot = "
+        "LeRobot's training loop via lerobot-train (accelerate, multi-GPU, LeRobot run layout)",
+    )
+    parser.add_argument(
+        "--num-workers",
+        type=int,
+        default=0,
+        help="DataLoader worker processes (image datasets, and every dataset with --engine "
+        "lerobot)",
+    )
     parser.add_argument("--preset", choices=sorted(PRESETS), default="cpu-small")
     parser.add_argument("--steps", type=int, help="override the preset's number of steps")
     parser.add_argument("--batch-size", type=int, help="override the preset's batch size")
@@ -51,15 +69,18 @@ def run(args: argparse.Namespace) -> int:
     preset = get_preset(args.preset).with_overrides(
         steps=args.steps, batch_size=args.batch_size, seed=args.seed
     )
-    out = train(
-        args.dataset,
-        args.out,
-        preset,
-        backbone=args.backbone,
-        filters=args.filters,
-        resume=args.resume,
-        device=args.device,
-        progress=not args.no_progress,
-    )
+    options = {
+        "backbone": args.backbone,
+        "filters": args.filters,
+        "resume": args.resume,
+        "device": args.device,
+        "num_workers": args.num_workers,
+    }
+    if args.engine == "lerobot":
+        from kdpe_gym.training.lerobot_engine import train_with_lerobot
+
+        out = train_with_lerobot(args.dataset, args.out, preset, **options)
+    else:
+        out = train(args.dataset, args.out, preset, progress=not args.no_progress, **options)
     print(f"checkpoint written to {out}")
     return 0

@@ -50,3 +50,22 @@ def widen_min_max(
         entry["min"] = (mid - half).astype(dtype)
         entry["max"] = (mid + half).astype(dtype)
     return out
+
+
+def widen_for_config(
+    stats: Mapping[str, Mapping[str, Any]] | None, config: Any, min_range: float
+) -> dict[str, dict[str, Any]] | None:
+    """``stats`` widened on every feature a LeRobot policy ``config`` normalizes min-max.
+
+    Used by the policy types' processor factories, so the fix applies wherever LeRobot builds
+    the processors (``lerobot-train`` included). ``None`` (no statistics yet) passes through.
+    """
+    if stats is None:
+        return None
+    features = {**config.input_features, **config.output_features}
+    keys = []
+    for key, feature in features.items():
+        mode = config.normalization_mapping.get(feature.type.value)
+        if key in stats and getattr(mode, "value", mode) == "MIN_MAX":
+            keys.append(key)
+    return widen_min_max(stats, keys, min_range)

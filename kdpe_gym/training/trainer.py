@@ -51,7 +51,8 @@ ACTION_KEY = "action"
 IMAGE_PREFIX = "observation.images."
 
 
-def _dataset_meta(root: Path):
+def dataset_meta(root: Path):
+    """LeRobot's metadata of the finished kdpe-gym dataset at ``root``."""
     from lerobot.datasets.dataset_metadata import LeRobotDatasetMetadata
 
     from kdpe_gym.datasets.lerobot_io import read_marker
@@ -74,9 +75,21 @@ def _policy_class(backbone: str):
     return DiffusionPolicy
 
 
-def build_config(meta, preset: TrainingPreset, device: str, backbone: str = "cnn"):
+def build_config(
+    meta,
+    preset: TrainingPreset,
+    device: str,
+    backbone: str = "cnn",
+    *,
+    widen_in_processor: bool = False,
+):
     """The policy config for a dataset's features under ``preset``: a ``DiffusionConfig``
-    (``cnn``) or a ``DiffusionTransformerConfig`` (``transformer``)."""
+    (``cnn``) or a ``DiffusionTransformerConfig`` (``transformer``).
+
+    ``widen_in_processor`` picks a ``cnn`` type whose own processors widen the statistics
+    (``diffusion_min_range``), as LeRobot's training loop needs; this module's loop widens them
+    itself and keeps LeRobot's plain ``diffusion`` type.
+    """
     from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature
     from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 
@@ -110,7 +123,13 @@ def build_config(meta, preset: TrainingPreset, device: str, backbone: str = "cnn
             "p_drop_emb": preset.p_drop_emb,
             "p_drop_attn": preset.p_drop_attn,
             "causal_attn": preset.causal_attn,
+            "min_range": preset.min_range,
         }
+    elif backbone == "cnn" and widen_in_processor:
+        from kdpe_gym.policies.diffusion_min_range import DiffusionMinRangeConfig
+
+        config_class = DiffusionMinRangeConfig
+        network = {"down_dims": tuple(preset.down_dims), "min_range": preset.min_range}
     elif backbone == "cnn":
         config_class = DiffusionConfig
         network = {"down_dims": tuple(preset.down_dims)}
@@ -214,7 +233,7 @@ def train(
         raise FileNotFoundError(f"nothing to resume in {out} (no {STATE_FILE}); drop --resume")
     out.mkdir(parents=True, exist_ok=True)
 
-    meta = _dataset_meta(root)
+    meta = dataset_meta(root)
     config = build_config(meta, preset, device, backbone)
     policy_class = _policy_class(backbone)
     image_keys = list(config.image_features)

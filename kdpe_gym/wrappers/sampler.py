@@ -26,26 +26,25 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import torch
 
+from kdpe_gym.training.checkpoints import resolve_checkpoint
+
 ACTION_KEY = "action"
 STATE_KEY = "observation.state"
 ENV_STATE_KEY = "observation.environment_state"
 IMAGE_PREFIX = "observation.images."
 SCHEDULERS = ("DDPM", "DDIM")
-POLICY_TYPES = ("diffusion", "diffusion_transformer")
-"""Checkpoint types the sampler loads: LeRobot's UNet policy and kdpe-gym's transformer."""
+POLICY_TYPES = ("diffusion", "diffusion_min_range", "diffusion_transformer")
+"""Checkpoint types the sampler loads: LeRobot's UNet policy, and kdpe-gym's UNet with a
+minimum normalization range and transformer (:mod:`kdpe_gym.policies`)."""
 
 
 def _policy_class(kind: str):
     """The LeRobot policy class of a checkpoint whose ``config.json`` says ``type: kind``."""
-    if kind == "diffusion_transformer":
-        from kdpe_gym.policies.diffusion_transformer.modeling_diffusion_transformer import (
-            DiffusionTransformerPolicy,
-        )
+    from lerobot.policies.factory import get_policy_class
 
-        return DiffusionTransformerPolicy
-    from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
+    import kdpe_gym.policies  # noqa: F401  (registers kdpe-gym's types with LeRobot)
 
-    return DiffusionPolicy
+    return get_policy_class(kind)
 
 
 @dataclass(frozen=True)
@@ -190,18 +189,13 @@ class DiffusionPopulationSampler:
         num_inference_steps: int | None = None,
         device: str | torch.device | None = None,
     ) -> DiffusionPopulationSampler:
-        """Load a LeRobot diffusion checkpoint directory (``save_pretrained`` + processors) of
-        type ``diffusion`` (UNet) or ``diffusion_transformer`` (``kdpe-gym train --backbone
-        transformer``)."""
+        """Load a LeRobot diffusion checkpoint (``save_pretrained`` + processors) of a type in
+        :data:`POLICY_TYPES`: a policy folder or a LeRobot run directory (its last
+        checkpoint), as written by ``kdpe-gym train`` with either engine or ``lerobot-train``."""
         from lerobot.policies.factory import make_pre_post_processors
 
-        path = Path(checkpoint)
+        path = resolve_checkpoint(checkpoint)
         config_file = path / "config.json"
-        if not config_file.is_file():
-            raise FileNotFoundError(
-                f"{config_file} not found: pass the directory written by `kdpe-gym train --out` "
-                "(or a LeRobot checkpoint's pretrained_model directory)"
-            )
         kind = json.loads(config_file.read_text()).get("type")
         if kind not in POLICY_TYPES:
             raise ValueError(

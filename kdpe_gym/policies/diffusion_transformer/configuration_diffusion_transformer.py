@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 
+from kdpe_gym.training.normalization import DEFAULT_MIN_RANGE
+
 POLICY_TYPE = "diffusion_transformer"
 
 
@@ -33,6 +35,8 @@ class DiffusionTransformerConfig(DiffusionConfig):
         p_drop_attn: dropout inside each decoder layer.
         causal_attn: action token ``t`` attends only to earlier action tokens and to the
             observation steps up to its own (see :mod:`.denoiser`).
+        min_range: smallest ``max - min`` the processors keep per min-max normalized dimension
+            (as for ``diffusion_min_range``), so ``lerobot-train`` trains this type as well.
     """
 
     down_dims: tuple[int, ...] = ()
@@ -42,6 +46,9 @@ class DiffusionTransformerConfig(DiffusionConfig):
     p_drop_emb: float = 0.0
     p_drop_attn: float = 0.3
     causal_attn: bool = True
+    min_range: float = DEFAULT_MIN_RANGE
+    do_mask_loss_for_padding: bool = True
+    pretrained_backbone_weights: str | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -1,0 +1,36 @@
+"""The ``diffusion_min_range`` LeRobot policy type: ``DiffusionConfig`` plus ``min_range``.
+
+Defaults differ from LeRobot's ``diffusion`` where the thesis setting needs it: padded action
+steps are masked out of the loss and no pretrained vision backbone is downloaded.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from lerobot.configs import PreTrainedConfig
+from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+
+from kdpe_gym.training.normalization import DEFAULT_MIN_RANGE
+
+POLICY_TYPE = "diffusion_min_range"
+
+
+@PreTrainedConfig.register_subclass(POLICY_TYPE)
+@dataclass
+class DiffusionMinRangeConfig(DiffusionConfig):
+    """``DiffusionConfig`` whose min-max statistics span at least ``min_range``.
+
+    Attributes:
+        min_range: smallest ``max - min`` kept per min-max normalized dimension (data units).
+    """
+
+    min_range: float = DEFAULT_MIN_RANGE
+    do_mask_loss_for_padding: bool = True
+    pretrained_backbone_weights: str | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not math.isfinite(self.min_range) or self.min_range <= 0:
+            raise ValueError(f"min_range must be a positive number, got {self.min_range}")
