@@ -39,6 +39,8 @@ class MainJobSettings:
     max_steps: int = 400
     videos: int = 1
     seed: int = 0
+    processes: int = 2
+    """Benchmark policy processes side by side, one torch thread each (the 2 cores)."""
 
 
 def _run_parallel(commands: list[list[str]], logs: list[Path]) -> None:
@@ -154,6 +156,10 @@ def run_main_job(out: Path, settings: MainJobSettings, workers: int = 1) -> str:
         str(settings.videos),
         "--max-steps",
         str(settings.max_steps),
+        "--threads",
+        "1",
+        "--processes",
+        str(settings.processes),
         "--out",
         str(out / "bench"),
     ]
@@ -198,7 +204,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=defaults.max_steps,
         help="episode horizon of the benchmark (robomimic's Lift horizon is 400)",
     )
-    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--workers", type=int, default=1, help="vector-env width per process")
+    parser.add_argument(
+        "--processes",
+        type=int,
+        default=defaults.processes,
+        help="benchmark policy processes side by side (one torch thread each)",
+    )
     parser.set_defaults(func=_main)
 
 
@@ -212,6 +224,7 @@ def _main(args: argparse.Namespace) -> int:
         sampler=args.sampler,
         videos=args.videos,
         max_steps=args.max_steps,
+        processes=args.processes,
     )
     logging.getLogger("robosuite_logs").setLevel(logging.ERROR)
     print(run_main_job(args.out, settings, workers=args.workers))

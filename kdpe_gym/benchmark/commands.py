@@ -51,6 +51,7 @@ def _bench(args: argparse.Namespace) -> int:
         executor=args.executor,
         address=args.address,
         shard_size=args.shard_size,
+        processes=args.processes,
     )
     print(f"ran {ran} episodes; records in {store.path}")
     print(write_report(args.out))
@@ -73,6 +74,7 @@ def bench_from_args(argv: list[str]) -> str:
         executor=args.executor,
         address=args.address,
         shard_size=args.shard_size,
+        processes=args.processes,
     )
     return write_report(args.out)
 
@@ -111,6 +113,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     bench.add_argument("--device", help="torch device of the policies (cpu, cuda)")
     bench.add_argument("--threads", type=int, help="torch CPU threads (same in every executor)")
     bench.add_argument("--workers", type=int, default=1, help="vector-env worker processes")
+    bench.add_argument(
+        "--processes",
+        type=int,
+        default=1,
+        help="local policy processes side by side (each with --threads torch threads and its "
+        "own vector env); records are identical for any number",
+    )
     bench.add_argument("--executor", choices=EXECUTORS, default="local")
     bench.add_argument("--address", help="Ray cluster address (with --executor ray)")
     bench.add_argument("--shard-size", type=int, default=4, help="episodes per Ray task")

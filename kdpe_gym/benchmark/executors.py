@@ -7,7 +7,10 @@ alone, so the records are identical whichever executor runs them.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
+import queue
+import traceback
 from pathlib import Path
 from typing import Any
 
@@ -36,15 +39,20 @@ def run_benchmark(
     address: str | None = None,
     shard_size: int = 4,
     progress: bool = True,
+    processes: int = 1,
 ) -> int:
     """Run every episode of ``config`` that ``store`` does not hold yet; returns how many ran.
 
-    ``workers`` is the width of the local vector env (worker processes); with
+    ``workers`` is the width of the local vector env (worker processes); ``processes`` > 1
+    runs that many local policy processes side by side (each with ``config.threads`` torch
+    threads and its own vector env), streaming every record back as its episode ends; with
     ``executor="ray"`` the episodes are sharded ``shard_size`` at a time over the cluster at
     ``address`` (``None`` starts or joins a local one).
     """
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r}; choose one of {EXECUTORS}")
+    if processes < 1:
+        raise ValueError(f"processes must be at least 1, got {processes}")
     pending, total = pending_episodes(config, store)
     bar = tqdm(
         total=total,
@@ -65,7 +73,10 @@ def run_benchmark(
         bar.update(1)
 
     try:
-        if executor == "local":
+        if executor == "local" and processes > 1:
+            chunks = interleaved_chunks(pending, max(workers, 5))
+            _run_in_processes(config, chunks, store.run_dir, workers, processes, sink)
+        elif executor == "local":
             set_torch_threads(config.threads)
             for chunk in interleaved_chunks(pending, max(workers, 5)):
                 run_group(chunk, config, workers, store.run_dir, sink)
@@ -89,6 +100,78 @@ def interleaved_chunks(pending: list[EpisodeSpec], size: int) -> list[list[Episo
         for round_ in range(max(len(chunks) for chunks in lists)):
             order += [chunks[round_] for chunks in lists if round_ < len(chunks)]
     return order
+
+
+def _process_worker(
+    config_json: dict, run_dir: str, workers: int, tasks: Any, results: Any
+) -> None:
+    """One local policy process: run chunks from ``tasks`` until a ``None``, sending each
+    record to ``results`` as its episode ends."""
+    config = BenchConfig.from_json(config_json)
+    set_torch_threads(config.threads)
+    try:
+        while (chunk := tasks.get()) is not None:
+            specs = [EpisodeSpec(**s) for s in chunk]
+            run_group(specs, config, workers, Path(run_dir), lambda r: results.put(("record", r)))
+    except BaseException:
+        results.put(("error", traceback.format_exc()))
+        raise
+    results.put(("done", None))
+
+
+def _run_in_processes(
+    config: BenchConfig,
+    chunks: list[list[EpisodeSpec]],
+    run_dir: Path,
+    workers: int,
+    processes: int,
+    sink,
+) -> None:
+    """Run ``chunks`` over ``processes`` spawned processes; the parent alone writes the store,
+    so a record is durable as soon as its episode ends in any process."""
+    context = multiprocessing.get_context("spawn")
+    tasks, results = context.Queue(), context.Queue()
+    for chunk in chunks:
+        tasks.put([s.to_dict() for s in chunk])
+    count = max(1, min(processes, len(chunks)))
+    for _ in range(count):
+        tasks.put(None)
+    procs = [
+        context.Process(
+            target=_process_worker,
+            args=(config.to_json(), str(run_dir), workers, tasks, results),
+            name=f"kdpe-bench-{i}",
+        )
+        for i in range(count)
+    ]
+    for proc in procs:
+        proc.start()
+    try:
+        done = 0
+        while done < count:
+            try:
+                kind, payload = results.get(timeout=2.0)
+            except queue.Empty:
+                dead = [p for p in procs if p.exitcode not in (None, 0)]
+                if dead:
+                    raise RuntimeError(
+                        f"benchmark process {dead[0].name} died with exit code "
+                        f"{dead[0].exitcode}; finished episodes are stored, run again to resume"
+                    ) from None
+                continue
+            if kind == "record":
+                sink(payload)
+            elif kind == "done":
+                done += 1
+            else:
+                raise RuntimeError(f"a benchmark process failed:\n{payload}")
+        for proc in procs:
+            proc.join()
+    finally:
+        for proc in procs:
+            if proc.is_alive():
+                proc.terminate()
+                proc.join()
 
 
 def _shards(pending: list[EpisodeSpec], size: int) -> list[list[EpisodeSpec]]:

@@ -103,6 +103,16 @@ def test_more_workers_give_identical_records(reference_run, tmp_path):
     assert _comparable(_run(config, tmp_path / "w2", workers=2)) == _comparable(records)
 
 
+def test_parallel_processes_give_identical_records(reference_run, tmp_path):
+    config, _, records = reference_run
+    out = tmp_path / "p2"
+    assert _comparable(_run(config, out, processes=2)) == _comparable(records)
+    # A resumed run with processes has nothing left to do and runs nothing twice.
+    store = ResultStore.open(out, config, resume=True)
+    assert run_benchmark(config, store, progress=False, processes=2) == 0
+    assert len(store.records()) == len(records)
+
+
 def test_kill_and_resume_gives_the_uninterrupted_records(reference_run, tmp_path):
     config, _, records = reference_run
     ckpt = config.checkpoints[0].path
