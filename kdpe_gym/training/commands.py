@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from kdpe_gym.training.presets import PRESETS, get_preset
-from kdpe_gym.training.trainer import BACKBONES, train
+from kdpe_gym.training.trainer import BACKBONES, OBSERVATIONS, train
 
 ENGINES = ("kdpe", "lerobot")
 
@@ -54,6 +54,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="DataLoader worker processes (image datasets, and every dataset with --engine "
         "lerobot)",
     )
+    parser.add_argument(
+        "--observations",
+        choices=OBSERVATIONS,
+        default="auto",
+        help="policy inputs: low_dim = robot + object state; image = robot state + cameras "
+        "(no object state, as robomimic's image policies); all; auto = image if the dataset "
+        "has cameras, else low_dim",
+    )
     parser.add_argument("--preset", choices=sorted(PRESETS), default="cpu-small")
     parser.add_argument("--steps", type=int, help="override the preset's number of steps")
     parser.add_argument("--batch-size", type=int, help="override the preset's batch size")
@@ -75,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
         "resume": args.resume,
         "device": args.device,
         "num_workers": args.num_workers,
+        "observations": args.observations,
     }
     if args.engine == "lerobot":
         from kdpe_gym.training.lerobot_engine import train_with_lerobot

@@ -43,6 +43,7 @@ def lerobot_train_config(
     filters: str | Sequence[str] | None = None,
     device: str = "cpu",
     num_workers: int = 0,
+    observations: str = "auto",
 ) -> Any:
     """LeRobot's ``TrainPipelineConfig`` that trains ``preset`` on ``dataset`` into ``out``."""
     from lerobot.configs.default import DatasetConfig, WandBConfig
@@ -53,7 +54,9 @@ def lerobot_train_config(
 
     root = Path(dataset)
     meta = dataset_meta(root)
-    policy = build_config(meta, preset, device, backbone, widen_in_processor=True)
+    policy = build_config(
+        meta, preset, device, backbone, widen_in_processor=True, observations=observations
+    )
     episodes = None if filters is None else filtered_episode_indices(root, filters)
     if episodes is not None and not episodes:
         raise ValueError(f"no episode of {root} matches the filter(s) {filters}")
@@ -104,6 +107,7 @@ def train_with_lerobot(
     resume: bool = False,
     device: str = "cpu",
     num_workers: int = 0,
+    observations: str = "auto",
 ) -> Path:
     """Run ``lerobot-train`` for ``preset`` on ``dataset``; returns the final checkpoint folder
     (``out/checkpoints/last/pretrained_model``).
@@ -135,6 +139,7 @@ def train_with_lerobot(
         filters=filters,
         device=device,
         num_workers=num_workers,
+        observations=observations,
     )
     with tempfile.TemporaryDirectory(prefix="kdpe_gym_lerobot_train_") as scratch:
         config.save_pretrained(scratch)

@@ -75,6 +75,28 @@ def _policy_class(backbone: str):
     return DiffusionPolicy
 
 
+OBSERVATIONS = ("auto", "low_dim", "image", "all")
+"""Which dataset features a policy sees: ``low_dim`` = robot state + object state; ``image``
+= robot state + cameras (robomimic's image policies: no privileged object state, so what a
+camera sees matters); ``all`` = everything; ``auto`` = ``image`` if the dataset has cameras,
+else ``low_dim``."""
+
+
+def resolve_observations(features: dict, observations: str = "auto") -> str:
+    """The concrete observation set (``low_dim``, ``image`` or ``all``) for these features."""
+    if observations not in OBSERVATIONS:
+        raise ValueError(f"unknown observations {observations!r}; choose one of {OBSERVATIONS}")
+    has_images = any(k.startswith(IMAGE_PREFIX) for k in features)
+    if observations == "auto":
+        return "image" if has_images else "low_dim"
+    if observations in ("image", "all") and not has_images:
+        raise ValueError(
+            f"observations={observations!r} needs camera features, but the dataset has none "
+            f"({sorted(features)}); collect it with --images or train with low_dim"
+        )
+    return observations
+
+
 def build_config(
     meta,
     preset: TrainingPreset,
@@ -82,9 +104,11 @@ def build_config(
     backbone: str = "cnn",
     *,
     widen_in_processor: bool = False,
+    observations: str = "auto",
 ):
     """The policy config for a dataset's features under ``preset``: a ``DiffusionConfig``
-    (``cnn``) or a ``DiffusionTransformerConfig`` (``transformer``).
+    (``cnn``) or a ``DiffusionTransformerConfig`` (``transformer``), seeing the features that
+    ``observations`` names (see :data:`OBSERVATIONS`).
 
     ``widen_in_processor`` picks a ``cnn`` type whose own processors widen the statistics
     (``diffusion_min_range``), as LeRobot's training loop needs; this module's loop widens them
@@ -100,13 +124,15 @@ def build_config(
                 f"the dataset lacks {key!r} (it has {sorted(features)}); write it with "
                 "kdpe_gym.datasets.lerobot_io.write_dataset"
             )
+    mode = resolve_observations(features, observations)
     inputs = {STATE_KEY: PolicyFeature(FeatureType.STATE, tuple(features[STATE_KEY]["shape"]))}
-    if ENV_STATE_KEY in features:
+    if ENV_STATE_KEY in features and mode in ("low_dim", "all"):
         inputs[ENV_STATE_KEY] = PolicyFeature(
             FeatureType.ENV, tuple(features[ENV_STATE_KEY]["shape"])
         )
     image_shape = None
-    for key in sorted(k for k in features if k.startswith(IMAGE_PREFIX)):
+    cameras = sorted(k for k in features if k.startswith(IMAGE_PREFIX))
+    for key in cameras if mode in ("image", "all") else []:
         h, w, c = features[key]["shape"]
         image_shape = (h, w)
         inputs[key] = PolicyFeature(FeatureType.VISUAL, (c, h, w))
@@ -206,11 +232,14 @@ def train(
     resume: bool = False,
     device: str = "cpu",
     num_workers: int = 0,
+    observations: str = "auto",
     progress: bool = True,
     on_step: Callable[[int, float], None] | None = None,
 ) -> Path:
     """Train on the dataset at ``dataset`` and write the checkpoint to ``out``; returns ``out``.
 
+    ``observations`` picks the inputs (:data:`OBSERVATIONS`: image datasets train image
+    policies without object state unless ``all``);
     ``filters`` keeps only matching episodes (``"mh"``, ``"worse"``, an operator, ...);
     ``resume`` continues from ``out``'s last checkpoint (same preset and data). ``on_step`` is
     called with (step, loss) after every optimizer step.
@@ -234,7 +263,7 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
 
     meta = dataset_meta(root)
-    config = build_config(meta, preset, device, backbone)
+    config = build_config(meta, preset, device, backbone, observations=observations)
     policy_class = _policy_class(backbone)
     image_keys = list(config.image_features)
     stamps = action_chunk_timestamps(

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from kdpe_gym.training.presets import get_preset
-from kdpe_gym.training.trainer import train
+from kdpe_gym.training.trainer import build_config, dataset_meta, train
 from kdpe_gym.wrappers.sampler import DiffusionPopulationSampler, decision_generator
 
 from .synthetic_data import make_dataset
@@ -21,10 +21,14 @@ TINY = get_preset("cpu-small").with_overrides(
 
 
 @pytest.fixture(scope="module")
-def checkpoint(tmp_path_factory):
-    root = tmp_path_factory.mktemp("image_train")
-    dataset = make_dataset(root / "dataset", episodes=2, length=20, cameras=CAMERAS)
-    return train(dataset, root / "ckpt", TINY, progress=False)
+def dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("image_data")
+    return make_dataset(root / "dataset", episodes=2, length=20, cameras=CAMERAS)
+
+
+@pytest.fixture(scope="module")
+def checkpoint(dataset, tmp_path_factory):
+    return train(dataset, tmp_path_factory.mktemp("image_ckpt") / "ckpt", TINY, progress=False)
 
 
 def test_image_checkpoint_uses_both_cameras_and_no_pretrained_weights(checkpoint):
@@ -32,6 +36,8 @@ def test_image_checkpoint_uses_both_cameras_and_no_pretrained_weights(checkpoint
     assert config["pretrained_backbone_weights"] is None
     images = {k: v["shape"] for k, v in config["input_features"].items() if "images" in k}
     assert images == {f"observation.images.{c}": [3, 32, 32] for c in CAMERAS}
+    # An image policy sees the robot and the cameras, not the privileged object state.
+    assert set(config["input_features"]) == {"observation.state", *map(_image_key, CAMERAS)}
     # LeRobot's crop is set from the camera size (90 %), not left at its 84-pixel default.
     assert config["crop_shape"] == [28, 28]
 
@@ -41,10 +47,34 @@ def test_image_checkpoint_samples_reproducible_populations(checkpoint):
     g = torch.Generator().manual_seed(0)
     observation = {
         "observation.state": torch.rand(1, 2, 9, generator=g),
-        "observation.environment_state": torch.rand(1, 2, 10, generator=g),
         **{f"observation.images.{c}": torch.rand(1, 2, 3, 32, 32, generator=g) for c in CAMERAS},
     }
     a = sampler.sample(observation, 3, decision_generator(5, 0)).actions
     b = sampler.sample(observation, 3, decision_generator(5, 0)).actions
     assert a.shape == (1, 3, 16, 10) and torch.isfinite(a).all()
     assert torch.equal(a, b)
+
+
+def _image_key(camera: str) -> str:
+    return f"observation.images.{camera}"
+
+
+@pytest.mark.parametrize(
+    ("observations", "expected"),
+    [
+        ("auto", {"observation.state", *map(_image_key, CAMERAS)}),
+        ("low_dim", {"observation.state", "observation.environment_state"}),
+        ("all", {"observation.state", "observation.environment_state", *map(_image_key, CAMERAS)}),
+    ],
+)
+def test_observations_choose_the_policy_inputs(dataset, observations, expected):
+    config = build_config(dataset_meta(dataset), TINY, "cpu", observations=observations)
+    assert set(config.input_features) == expected
+
+
+def test_image_observations_need_cameras(tmp_path):
+    low_dim = make_dataset(tmp_path / "low_dim", episodes=2, length=20)
+    with pytest.raises(ValueError, match=r"needs camera features.*--images"):
+        build_config(dataset_meta(low_dim), TINY, "cpu", observations="image")
+    with pytest.raises(ValueError, match="unknown observations 'pixels'"):
+        build_config(dataset_meta(low_dim), TINY, "cpu", observations="pixels")
