@@ -67,13 +67,21 @@ class Cell:
         return f"{self.mean:.1f}{spread} [{lo:.0f}, {hi:.0f}]"
 
 
+def column_label(record: dict[str, Any]) -> str:
+    """A record's table column: task and quality, and the variant when it is not the standard
+    scene (records of a standard and a colour-shift run then share one table)."""
+    label = f"{record['task']} {record['quality']}"
+    variant = record.get("variant", "standard")
+    return label if variant == "standard" else f"{label} {variant}"
+
+
 def build_cells(records: list[dict[str, Any]]) -> tuple[list[str], list[str], dict]:
     """Aggregate records into cells; returns (methods, columns, {(method, column): Cell})."""
     by_key: dict[tuple[str, str], dict[int, list[dict]]] = defaultdict(lambda: defaultdict(list))
     columns: list[str] = []
     methods: set[str] = set()
     for r in records:
-        column = f"{r['task']} {r['quality']}"
+        column = column_label(r)
         if column not in columns:
             columns.append(column)
         methods.add(r["method"])

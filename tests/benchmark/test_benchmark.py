@@ -238,6 +238,10 @@ def test_table_layout_mean_std_over_repeats():
     assert "| Method | Lift ph | Lift mh | Avg |" in table
     assert "| DP | 75.0 ± 25.0 [" in table
     assert "| KDPE | 50.0 [" in table and "| 75.0 |" in table
+    # A colour-shift run's records get their own columns beside the standard ones.
+    shifted = [dict(r, variant="colorshift") for r in records[:2]]
+    table = markdown_table([dict(r, variant="standard") for r in records] + shifted)
+    assert "| Method | Lift ph | Lift mh | Lift ph colorshift | Avg |" in table
 
 
 def test_store_refuses_reuse_and_changed_settings(tiny_checkpoint, tmp_path):
