@@ -36,7 +36,9 @@ class MainJobSettings:
     repeats: int = 3
     population: int = 16
     sampler: str = "ddim:10"
-    max_steps: int = 400
+    max_steps: int = 300
+    """Benchmark horizon: 3.3x the mean length of the mh demos (90 steps), short of robomimic's
+    400 for Lift so that failed episodes fit the 20-minute budget."""
     videos: int = 1
     seed: int = 0
     processes: int = 2
@@ -202,7 +204,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--max-steps",
         type=int,
         default=defaults.max_steps,
-        help="episode horizon of the benchmark (robomimic's Lift horizon is 400)",
+        help="episode horizon of the benchmark (robomimic's Lift horizon is 400; the default "
+        "300 is 3.3x the mean mh demo length and keeps the job within 20 minutes)",
     )
     parser.add_argument("--workers", type=int, default=1, help="vector-env width per process")
     parser.add_argument(
