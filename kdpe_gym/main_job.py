@@ -36,13 +36,26 @@ class MainJobSettings:
     repeats: int = 3
     population: int = 16
     sampler: str = "ddim:10"
-    max_steps: int = 300
-    """Benchmark horizon: 3.3x the mean length of the mh demos (90 steps), short of robomimic's
-    400 for Lift so that failed episodes fit the 20-minute budget."""
+    max_steps: int | None = None
+    """Benchmark horizon; ``None``: :func:`default_max_steps`."""
     videos: int = 1
     seed: int = 0
     processes: int = 2
     """Benchmark policy processes side by side, one torch thread each (the 2 cores)."""
+
+
+LIFT_MAX_STEPS = 300
+"""The main job's Lift horizon: 3.3x the mean length of the scripted mh demos (90 steps),
+short of robomimic's 400 so that failed episodes fit the 20-minute budget."""
+
+
+def default_max_steps(task: str) -> int:
+    """The benchmark horizon the main job uses for ``task`` unless told otherwise:
+    :data:`LIFT_MAX_STEPS` for Lift, the task's registered (robomimic) horizon otherwise."""
+    from kdpe_gym.registry import task_spec
+
+    spec = task_spec(task)
+    return LIFT_MAX_STEPS if spec.name == "Lift" else spec.horizon
 
 
 def _run_parallel(commands: list[list[str]], logs: list[Path]) -> None:
@@ -157,7 +170,7 @@ def run_main_job(out: Path, settings: MainJobSettings, workers: int = 1) -> str:
         "--videos",
         str(settings.videos),
         "--max-steps",
-        str(settings.max_steps),
+        str(settings.max_steps or default_max_steps(task)),
         "--threads",
         "1",
         "--processes",
@@ -193,6 +206,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     defaults = MainJobSettings()
     parser.add_argument("--out", type=Path, default=Path("runs/main"))
+    parser.add_argument(
+        "--task",
+        default=defaults.task,
+        help="task with a scripted expert (Lift, Can, Square, ...); Lift fits the 20 minutes",
+    )
     parser.add_argument("--demos", type=int, default=defaults.demos)
     parser.add_argument("--train-steps", type=int, default=defaults.train_steps)
     parser.add_argument("--episodes", type=int, default=defaults.episodes)
@@ -204,8 +222,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--max-steps",
         type=int,
         default=defaults.max_steps,
-        help="episode horizon of the benchmark (robomimic's Lift horizon is 400; the default "
-        "300 is 3.3x the mean mh demo length and keeps the job within 20 minutes)",
+        help="episode horizon of the benchmark (default: 300 for Lift, 3.3x the mean mh demo "
+        "length, which keeps the job within 20 minutes; robomimic's is 400; other tasks: "
+        "their registered horizon)",
     )
     parser.add_argument("--workers", type=int, default=1, help="vector-env width per process")
     parser.add_argument(
@@ -219,6 +238,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _main(args: argparse.Namespace) -> int:
     settings = MainJobSettings(
+        task=args.task,
         demos=args.demos,
         train_steps=args.train_steps,
         episodes=args.episodes,

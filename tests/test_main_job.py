@@ -23,3 +23,12 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
     assert (bench / "records.jsonl").read_text().splitlines() == records
     assert again.split("Main job stage times")[0] == report.split("Main job stage times")[0]
     assert '"max_steps": 10' in (bench / "run.json").read_text()
+
+
+def test_default_horizon_is_shortened_for_lift_only():
+    from kdpe_gym.main_job import LIFT_MAX_STEPS, default_max_steps
+
+    assert default_max_steps("Lift") == LIFT_MAX_STEPS == 300
+    assert default_max_steps("Can") == 400 and default_max_steps("StackThree") == 700
+    with pytest.raises(ValueError, match="Juggle"):
+        default_max_steps("Juggle")
