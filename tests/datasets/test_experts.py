@@ -77,7 +77,9 @@ def test_mean_jerk_of_known_curves() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("task", ["Can", "Square", "StackThree", "ThreePieceAssembly"])
+@pytest.mark.parametrize(
+    "task", ["Can", "Square", "Stack", "StackThree", "Coffee", "ThreePieceAssembly"]
+)
 def test_expert_succeeds_on_a_few_seeds(task: str) -> None:
     env = make_env(task, horizon=default_horizon(task, "mh"))
     try:

@@ -8,7 +8,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 
-from kdpe_gym.datasets.experts import can, lift, square, stack_three, three_piece_assembly
+from kdpe_gym.datasets.experts import (
+    can,
+    coffee,
+    lift,
+    square,
+    stack,
+    stack_three,
+    three_piece_assembly,
+    tool_hang,
+)
 from kdpe_gym.datasets.experts.motions import ScriptContext
 from kdpe_gym.datasets.experts.waypoints import Waypoint
 
@@ -19,7 +28,10 @@ SCRIPTS: dict[str, Script] = {
     "Can": can.script,
     "Square": square.script,
     "StackThree": stack_three.script,
+    "Stack": stack.script,
+    "Coffee": coffee.script,
     "ThreePieceAssembly": three_piece_assembly.script,
+    "ToolHang": tool_hang.script,
 }
 """Task name (``kdpe_gym.registry``) -> scripted expert."""
 

@@ -6,7 +6,7 @@ a script can react to where an object actually ended up (e.g. in the hand after 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -202,3 +202,19 @@ def place_on(
     yield Waypoint(down, rotation, CLOSED, tolerance=0.008, speed=0.4, steady=True, settle=20)
     yield Waypoint(down, rotation, OPEN, hold=8, steady=True, settle=0)
     yield Waypoint(down + np.array([0.0, 0.0, 0.08]), rotation, OPEN, tolerance=0.03, settle=5)
+
+
+def clear_grasp_yaw(env: Any, held: str, obstacles: Iterable[str]) -> float:
+    """The top-down grasp heading of the box ``held`` (one of its two face pairs) whose finger
+    closing line passes farthest from the centres of the ``obstacles`` (other objects)."""
+    poses = env.object_poses()
+    centre, rot = poses[held]
+    base = nearest_yaw(yaw_of(rot), np.pi / 2)
+    others = [poses[name][0][:2] - centre[:2] for name in obstacles if name != held]
+
+    def clearance(yaw: float) -> float:
+        closing = top_down(yaw)[:2, 0]  # the fingers close along the grip site's x axis
+        return min(abs(closing[0] * o[1] - closing[1] * o[0]) for o in others)
+
+    candidates = (base, base + (np.pi / 2 if base < 0 else -np.pi / 2))
+    return max(candidates, key=clearance)

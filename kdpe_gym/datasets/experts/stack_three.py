@@ -13,11 +13,10 @@ import numpy as np
 
 from kdpe_gym.datasets.experts.motions import (
     ScriptContext,
-    nearest_yaw,
+    clear_grasp_yaw,
     pick,
     place_on,
     top_down,
-    yaw_of,
 )
 from kdpe_gym.datasets.experts.waypoints import Waypoint
 
@@ -30,7 +29,7 @@ def script(ctx: ScriptContext) -> Iterator[Waypoint]:
     strategy = ctx.choose_strategy(3)
     carry = env.robosuite_env.table_offset[2] + (0.22 if strategy == 1 else 0.16)
     for held, support in (("cubeA", "cubeB"), ("cubeC", "cubeA")):
-        rotation = top_down(_clear_yaw(env, held))
+        rotation = top_down(clear_grasp_yaw(env, held, HALF))
 
         def centre(name: str = held) -> np.ndarray:
             return env.object_poses()[name][0]
@@ -48,19 +47,3 @@ def script(ctx: ScriptContext) -> Iterator[Waypoint]:
             return env.object_poses()[name][0] + np.array([0.0, 0.0, dz])
 
         yield from place_on(ctx, held, on_top, rotation, carry_height=carry)
-
-
-def _clear_yaw(env: object, held: str) -> float:
-    """The grasp heading (one of the two face pairs) whose finger line passes farthest from
-    the other cubes."""
-    poses = env.object_poses()  # type: ignore[attr-defined]
-    centre, rot = poses[held]
-    base = nearest_yaw(yaw_of(rot), np.pi / 2)
-    others = [p[:2] - centre[:2] for n, (p, _) in poses.items() if n != held and n in HALF]
-
-    def clearance(yaw: float) -> float:
-        closing = top_down(yaw)[:2, 0]  # the fingers close along the grip site's x axis
-        return min(abs(closing[0] * o[1] - closing[1] * o[0]) for o in others)
-
-    candidates = (base, base + (np.pi / 2 if base < 0 else -np.pi / 2))
-    return max(candidates, key=clearance)

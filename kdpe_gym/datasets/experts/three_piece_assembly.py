@@ -5,8 +5,13 @@ by servoing the held piece (not the hand) over its goal, so the 6 mm (plate in h
 (fin in slot) clearances are met. Every body's origin is its bounding-box centre: piece 1's
 plate rests on the table inside the hole (centre 0.051 m above the table) and piece 2 rests on
 piece 1's plate (centre 0.114 m above the table). The pieces start with their fin and slot
-aligned and a top-down grasp keeps their heading, so no turn is needed. Strategies: (0) low
-transport, (1) high transport, (2) high approach.
+aligned and a top-down grasp keeps their heading, so no turn is needed.
+
+A piece near the table's far edge is out of a vertical hand's comfortable reach: the elbow
+straightens to its limit (a singularity from which OSC cannot pull the hand back). There the
+hand is pitched about its closing axis, fingertips forward, which brings the wrist up to 0.1 m
+closer to the robot; the pitch is kept until the piece is released, so the piece stays level.
+Strategies: (0) low transport, (1) high transport, (2) high approach.
 """
 
 from __future__ import annotations
@@ -32,6 +37,21 @@ GRASP_ABOVE_CENTRE = {"piece_1": 0.03, "piece_2": 0.055}
 """Grasp heights above each piece's centre: piece 1's fin, piece 2's knob."""
 NEAR = 0.16
 """Distance (metres) from piece 1 at which piece 2 is raised for the final approach."""
+REACH_PITCH = (0.68, 0.78, 0.6)
+"""Horizontal reach from the robot's base (metres) at which the grasp starts to pitch, reach
+at which the pitch is full, and the full pitch (radians)."""
+
+
+def rot_y(angle: float) -> np.ndarray:
+    """Rotation by ``angle`` radians about the world y axis."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def reach_pitch(reach: float) -> float:
+    """Pitch (radians) of the grasp of a piece ``reach`` metres from the robot's base."""
+    start, full, pitch = REACH_PITCH
+    return float(pitch * np.clip((reach - start) / (full - start), 0.0, 1.0))
 
 
 def script(ctx: ScriptContext) -> Iterator[Waypoint]:
@@ -39,6 +59,7 @@ def script(ctx: ScriptContext) -> Iterator[Waypoint]:
     env = ctx.env
     strategy = ctx.choose_strategy(3)
     table_z = env.robosuite_env.table_offset[2]
+    base_xy = np.asarray(env.robosuite_env.robots[0].base_pos, dtype=np.float64)[:2]
     # Piece 2 must clear piece 1 (top 0.10 m) hanging 0.14 m below the hand, but the arm
     # straightens into a singularity if the hand goes much higher over the far half of the table.
     carry = table_z + (0.23 if strategy == 1 else 0.2)
@@ -52,6 +73,10 @@ def script(ctx: ScriptContext) -> Iterator[Waypoint]:
         _, rot = env.object_poses()[piece]
         # Fingers close along the grip site's x axis: across piece 1's fin (along its y).
         rotation = top_down(nearest_yaw(yaw_of(rot) - np.pi / 2, np.pi))
+        # The pieces start with yaw pi/2, so the fingers close along world y: pitching about y
+        # keeps them closing across the fin / knob. A negative angle tips the fingertips to +x.
+        reach = float(np.linalg.norm(env.object_poses()[piece][0][:2] - base_xy))
+        rotation = rot_y(-reach_pitch(reach)) @ rotation
         lift = GRASP_ABOVE_CENTRE[piece]
 
         def grasp_point(name: str = piece, dz: float = lift) -> np.ndarray:
