@@ -32,7 +32,7 @@ class MainJobSettings:
     task: str = "Lift"
     demos: int = 100
     train_steps: int = 3000
-    episodes: int = 20
+    episodes: int = 12
     repeats: int = 3
     population: int = 16
     sampler: str = "ddim:10"

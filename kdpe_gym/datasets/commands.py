@@ -57,6 +57,7 @@ def _collect(args: argparse.Namespace) -> int:
         cameras=tuple(args.cameras or ()),
         image_size=args.image_size,
         horizon=args.horizon,
+        max_attempts=args.max_attempts,
     )
     out = collect(
         config, args.out, resume=args.resume, overwrite=args.overwrite, progress=not args.quiet
@@ -105,6 +106,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--cameras", nargs="+", help="cameras (default: the task's two)")
     p.add_argument("--image-size", type=int, default=84)
     p.add_argument("--horizon", type=int, help="step limit (default: robomimic's, +100 for mh)")
+    p.add_argument(
+        "--max-attempts",
+        type=int,
+        help="give up after this many attempts (default: 3 x episodes + 20; raise it for an "
+        "expert with a low success rate, e.g. ToolHang mh)",
+    )
     group = p.add_mutually_exclusive_group()
     group.add_argument("--resume", action="store_true", help="continue an interrupted run")
     group.add_argument("--overwrite", action="store_true", help="delete --out first")

@@ -216,6 +216,9 @@ def test_failing_expert_exhausts_its_budget(
         collect(config, tmp_path / "f", progress=False)
     assert not is_complete(tmp_path / "f")
     assert collect_module.STATE_FILE in {p.name for p in (tmp_path / "f").iterdir()}
+    cli = ["collect", "--task", "Lift", "--episodes", "1", "--out", str(tmp_path / "g")]
+    with pytest.raises(CollectionError, match="in 1 attempts"):
+        main([*cli, "--max-attempts", "1", "--quiet"])
 
 
 def test_export_of_collected_demos_in_robomimic_layout(uninterrupted: Path, tmp_path: Path) -> None:
