@@ -199,7 +199,7 @@ def test_overwrite_replaces_and_bad_names_are_reported(
 
 
 def test_failing_expert_exhausts_its_budget(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     from kdpe_gym.datasets.experts import rollout as rollout_module
 
@@ -217,8 +217,8 @@ def test_failing_expert_exhausts_its_budget(
     assert not is_complete(tmp_path / "f")
     assert collect_module.STATE_FILE in {p.name for p in (tmp_path / "f").iterdir()}
     cli = ["collect", "--task", "Lift", "--episodes", "1", "--out", str(tmp_path / "g")]
-    with pytest.raises(CollectionError, match="in 1 attempts"):
-        main([*cli, "--max-attempts", "1", "--quiet"])
+    assert main([*cli, "--max-attempts", "1", "--quiet"]) != 0
+    assert "only 0 successful demos in 1 attempts (budget 1)" in capsys.readouterr().err
 
 
 def test_export_of_collected_demos_in_robomimic_layout(uninterrupted: Path, tmp_path: Path) -> None:
