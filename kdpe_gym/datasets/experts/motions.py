@@ -141,6 +141,45 @@ MAX_SERVO_CORRECTION = 0.05
 """Largest total shift (metres) :func:`servo_object` applies to the hand's command."""
 
 
+def servo_point(
+    ctx: ScriptContext,
+    point: Callable[[], np.ndarray],
+    target: np.ndarray,
+    rotation: np.ndarray,
+    reached: Callable[[np.ndarray], bool],
+    *,
+    iterations: int = 8,
+    max_correction: float = MAX_SERVO_CORRECTION,
+    tolerance: float = 0.004,
+    speed: float = 0.5,
+    settle: int = 15,
+) -> Iterator[Waypoint]:
+    """Shift the commanded hand until ``point()`` (a point of the held object) is at ``target``,
+    i.e. until ``reached(target - point())``.
+
+    A loaded arm sags and lags under OSC, so the hand's command is corrected by the object's
+    measured error (an integral action) rather than trusted open-loop. Correcting stops once
+    the total shift would exceed ``max_correction``: the object is not following the hand.
+    ``tolerance``, ``speed`` and ``settle`` are those of each correcting waypoint.
+    """
+    start = ctx.follower.position.copy()
+    for _ in range(iterations):
+        error = np.asarray(target) - point()
+        if reached(error):
+            return
+        if np.linalg.norm(ctx.follower.position + error - start) > max_correction:
+            return  # the object is not following the hand (dropped): stop correcting
+        yield Waypoint(
+            ctx.follower.position + error,
+            rotation,
+            CLOSED,
+            tolerance=tolerance,
+            speed=speed,
+            steady=True,
+            settle=settle,
+        )
+
+
 def servo_object(
     ctx: ScriptContext,
     name: str,
@@ -151,27 +190,20 @@ def servo_object(
     xy_tolerance: float = 0.003,
     z_tolerance: float = 0.01,
 ) -> Iterator[Waypoint]:
-    """Shift the commanded hand until the held object ``name`` is at ``target``.
+    """Shift the commanded hand until the held object ``name``'s centre is at ``target``
+    (within ``xy_tolerance`` horizontally and ``z_tolerance`` vertically)."""
 
-    A loaded arm sags and lags under OSC, so the hand's command is corrected by the object's
-    measured error (an integral action) rather than trusted open-loop.
-    """
-    start = ctx.follower.position.copy()
-    for _ in range(iterations):
-        error = np.asarray(target) - ctx.env.object_poses()[name][0]
-        if np.linalg.norm(error[:2]) < xy_tolerance and abs(error[2]) < z_tolerance:
-            return
-        if np.linalg.norm(ctx.follower.position + error - start) > MAX_SERVO_CORRECTION:
-            return  # the object is not following the hand (dropped): stop correcting
-        yield Waypoint(
-            ctx.follower.position + error,
-            rotation,
-            CLOSED,
-            tolerance=0.004,
-            speed=0.5,
-            steady=True,
-            settle=15,
-        )
+    def reached(error: np.ndarray) -> bool:
+        return bool(np.linalg.norm(error[:2]) < xy_tolerance and abs(error[2]) < z_tolerance)
+
+    yield from servo_point(
+        ctx,
+        lambda: ctx.env.object_poses()[name][0],
+        target,
+        rotation,
+        reached,
+        iterations=iterations,
+    )
 
 
 def place_on(

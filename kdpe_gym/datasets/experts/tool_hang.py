@@ -21,7 +21,13 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 
-from kdpe_gym.datasets.experts.motions import ScriptContext, nearest_yaw, pick, top_down
+from kdpe_gym.datasets.experts.motions import (
+    ScriptContext,
+    nearest_yaw,
+    pick,
+    servo_point,
+    top_down,
+)
 from kdpe_gym.datasets.experts.waypoints import CLOSED, OPEN, Waypoint
 
 UP = np.array([0.0, 0.0, 1.0])
@@ -86,7 +92,7 @@ def grasp_across(direction: np.ndarray, reference_yaw: float) -> np.ndarray:
     return top_down(nearest_yaw(heading - np.pi / 2, 2 * np.pi, reference_yaw))
 
 
-def servo_point(
+def _servo(
     ctx: ScriptContext,
     point: Callable[[], np.ndarray],
     target: np.ndarray,
@@ -97,28 +103,21 @@ def servo_point(
     max_correction: float = 0.04,
     settle: int = 15,
 ) -> Iterator[Waypoint]:
-    """Shift the commanded hand until ``point()`` (a point of the held object) is at ``target``.
-
-    Like :func:`~kdpe_gym.datasets.experts.motions.servo_object` but for any point of the
-    object (the frame's tip, the tool's ring) and in all three axes; it stops once the total
-    correction exceeds ``max_correction`` (the object is not following the hand).
-    """
-    start = ctx.follower.position.copy()
-    for _ in range(iterations):
-        error = np.asarray(target) - point()
-        if np.linalg.norm(error) < tolerance:
-            return
-        if np.linalg.norm(ctx.follower.position + error - start) > max_correction:
-            return
-        yield Waypoint(
-            ctx.follower.position + error,
-            rotation,
-            CLOSED,
-            tolerance=0.003,
-            speed=0.4,
-            steady=True,
-            settle=settle,
-        )
+    """:func:`~kdpe_gym.datasets.experts.motions.servo_point` for a point of the frame or the
+    tool (its tip, its ring), to within ``tolerance`` in all three axes, in slower and tighter
+    steps than the default."""
+    yield from servo_point(
+        ctx,
+        point,
+        target,
+        rotation,
+        lambda error: bool(np.linalg.norm(error) < tolerance),
+        iterations=iterations,
+        max_correction=max_correction,
+        tolerance=0.003,
+        speed=0.4,
+        settle=settle,
+    )
 
 
 def script(ctx: ScriptContext) -> Iterator[Waypoint]:
@@ -199,7 +198,7 @@ def _insert_frame(ctx: ScriptContext, arm: np.ndarray) -> Iterator[Waypoint]:
     entry = hole + np.array([0.0, 0.0, TIP_ABOVE_HOLE])
     pos, rot = hand_with_tip_at(entry)
     yield Waypoint(pos, rot, CLOSED, tolerance=0.005, speed=0.5, steady=True, settle=30)
-    yield from servo_point(ctx, tip, entry, rot)
+    yield from _servo(ctx, tip, entry, rot)
     # Down into the hole in short steps, re-centring the tip over the hole on the way.
     for depth in (0.0, -0.03):
         goal = hole + np.array([0.0, 0.0, depth])
@@ -212,7 +211,7 @@ def _insert_frame(ctx: ScriptContext, arm: np.ndarray) -> Iterator[Waypoint]:
             steady=True,
             settle=25,
         )
-        yield from servo_point(ctx, tip, goal, rot, iterations=4, tolerance=0.002)
+        yield from _servo(ctx, tip, goal, rot, iterations=4, tolerance=0.002)
     down = ctx.follower.position + np.array([0.0, 0.0, -(TIP_DEPTH - 0.03)])
     yield Waypoint(down, rot, CLOSED, tolerance=0.006, speed=0.3, steady=True, settle=40)
     yield Waypoint(down, rot, OPEN, hold=12, steady=True)
@@ -272,7 +271,7 @@ def _hang_tool(ctx: ScriptContext, carry: float) -> Iterator[Waypoint]:
     over = ring_point(0.0, rest + 0.03)
     pos, rot = tool_pose(0.0, over)
     yield Waypoint(pos, rot, CLOSED, tolerance=0.005, speed=0.5, steady=True, settle=30)
-    yield from servo_point(ctx, ring, over, rot, tolerance=0.0015)
+    yield from _servo(ctx, ring, over, rot, tolerance=0.0015)
     correction = ctx.follower.position - pos
     # Down around the hook, its post-side inner edge just clear of the hook, then tip the ring
     # about that edge (post side up) until it hangs on the arm. Pivoting this far out lets the
@@ -307,7 +306,7 @@ def _hang_tool(ctx: ScriptContext, carry: float) -> Iterator[Waypoint]:
     # The tipped ring lags the hand sideways and outwards: servo its centre onto the arm,
     # slid inwards (towards the post) past the hook, before letting go.
     hang = ring_point(edge_s - PIVOT_SLIDE - HANG_INSET, ARM_HALF + 0.001 - RING_INNER)
-    yield from servo_point(ctx, ring, hang, rot, iterations=5, tolerance=0.002)
+    yield from _servo(ctx, ring, hang, rot, iterations=5, tolerance=0.002)
     yield Waypoint(ctx.follower.position.copy(), rot, OPEN, hold=15, steady=True)
     back = ctx.follower.position - 0.08 * rot[:, 2]
     yield Waypoint(back, rot, OPEN, tolerance=0.02, speed=0.6, steady=True, settle=10)
