@@ -1,8 +1,8 @@
 """Scripted-expert quality and collection throughput, printed as Markdown tables.
 
-Expert table: for each task and profile, the success rate of the scripted expert over
-``--seeds`` seeds (mh operators take turns by seed), the mean episode length and the mean jerk
-of the commanded position over the successful episodes.
+Expert table: for each task and profile, the time limit, the success rate of the scripted
+expert over ``--seeds`` seeds (mh operators take turns by seed), the mean episode length and the
+mean jerk of the commanded position over the successful episodes.
 
 Throughput: demonstrations per minute of ``kdpe-gym collect`` end to end (rollouts, staging,
 LeRobot dataset writing, video encoding), low-dim and with two 84×84 cameras.
@@ -31,7 +31,8 @@ def expert_row(task: str, profile: str, seeds: int) -> dict[str, float]:
     from kdpe_gym.datasets.experts.rollout import default_horizon, make_env, run_expert
     from kdpe_gym.datasets.quality import mean_jerk
 
-    env = make_env(task, horizon=default_horizon(task, profile))
+    horizon = default_horizon(task, profile)
+    env = make_env(task, horizon=horizon)
     team = operators(profile)
     successes, lengths, jerks = 0, [], []
     start = time.perf_counter()
@@ -49,6 +50,7 @@ def expert_row(task: str, profile: str, seeds: int) -> dict[str, float]:
         "length": float(np.mean(lengths)) if lengths else float("nan"),
         "jerk": float(np.mean(jerks)) if jerks else float("nan"),
         "seconds": time.perf_counter() - start,
+        "horizon": horizon,
     }
 
 
@@ -79,15 +81,16 @@ def main() -> None:
 
     if not args.skip_experts:
         print(
-            f"| task | profile | success ({args.seeds} seeds) | mean length | mean jerk (m/s³) "
-            "| wall time (s) |"
+            f"| task | profile | horizon | success ({args.seeds} seeds) | mean length "
+            "| mean jerk (m/s³) | wall time (s) |"
         )
-        print("|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|")
         for task in args.tasks:
             for profile in args.profiles:
                 row = expert_row(task, profile, args.seeds)
                 print(
-                    f"| {task} | {profile} | {row['success']:.0%} | {row['length']:.0f} "
+                    f"| {task} | {profile} | {row['horizon']} | {row['success']:.0%} "
+                    f"| {row['length']:.0f} "
                     f"| {row['jerk']:.1f} | {row['seconds']:.0f} |",
                     flush=True,
                 )

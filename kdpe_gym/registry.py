@@ -25,6 +25,8 @@ class TaskSpec:
             ``kdpe_gym/{name}-ColorShift-v0``.
         robosuite_env: the name robosuite's registry knows the task class by (``suite.make``).
         horizon: default ``max_episode_steps`` (the robomimic / KDPE evaluation horizon).
+        mh_collection_horizon: the time limit for collecting ``mh`` demonstrations, or None for
+            ``horizon + 100`` (RoboMimic's rule: 400 for ph, 500 for mh).
         perturbed_objects: human-readable names of the objects the colour shift recolours.
         perturbed_bodies: MJCF body-name prefixes of those objects (see ``ColorShift``).
         cameras: default image cameras (observation keys ``{camera}_image``).
@@ -43,6 +45,7 @@ class TaskSpec:
     horizon: int
     perturbed_objects: tuple[str, ...]
     perturbed_bodies: tuple[str, ...]
+    mh_collection_horizon: int | None = None
     cameras: tuple[str, ...] = ("agentview", "robot0_eye_in_hand")
     image_size: int = 84
     workspace_low: tuple[float, float, float] = (-0.35, -0.40, 0.80)
@@ -88,6 +91,9 @@ TASKS: tuple[TaskSpec, ...] = (
         robosuite_env="ToolHang",
         horizon=700,
         perturbed_objects=("frame", "tool"),
+        # RoboMimic has no ToolHang mh. The ph expert takes ~620 of its 700 steps, and the
+        # slowest mh tier moves at half its speed with pauses: they need up to twice as long.
+        mh_collection_horizon=1400,
         perturbed_bodies=("frame_", "tool_"),
         cameras=("sideview", "robot0_eye_in_hand"),
         image_size=240,

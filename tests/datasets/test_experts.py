@@ -15,6 +15,7 @@ from kdpe_gym.datasets.experts.operators import (
     operators,
 )
 from kdpe_gym.datasets.experts.rollout import default_horizon, make_env, run_expert
+from kdpe_gym.datasets.experts.waypoints import OPEN, Waypoint, WaypointFollower
 from kdpe_gym.datasets.quality import mean_jerk
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -67,6 +68,48 @@ def test_mh_is_less_smooth_and_slower_than_ph(lift_env) -> None:
     assert np.mean([len(r) for r in worse]) > 1.5 * np.mean([len(r) for r in ph])
 
 
+def test_collection_horizons() -> None:
+    # RoboMimic's rule (400 -> 500 for mh) except ToolHang, which RoboMimic has no mh for.
+    assert default_horizon("Lift", "ph") == 400 and default_horizon("Lift", "mh") == 500
+    assert default_horizon("Coffee", "mh") == 800
+    assert default_horizon("ToolHang", "ph") == 700 and default_horizon("ToolHang", "mh") == 1400
+
+
+def _steps_to_reach(waypoint: Waypoint, seed: int) -> int:
+    """Control steps the hesitant ``worse_2`` operator takes to follow ``waypoint`` from the
+    origin, with a hand that is always exactly where it is commanded."""
+    sent: list[np.ndarray] = []
+
+    def step(action: np.ndarray) -> bool:
+        sent.append(action)
+        return True
+
+    follower = WaypointFollower(
+        step,
+        lambda: sent[-1][:3].astype(np.float64) if sent else np.zeros(3),
+        np.zeros(3),
+        np.eye(3),
+        operator_named("worse_2"),
+        np.random.default_rng(seed),
+    )
+    assert follower.go(waypoint)
+    return len(sent)
+
+
+def test_no_hesitation_before_a_continuing_waypoint() -> None:
+    target = np.array([0.03, 0.0, 0.0])
+    moving = 5  # 0.03 m at worse_2's 0.006 m per step
+    hesitant = [
+        _steps_to_reach(Waypoint(target, np.eye(3), OPEN, steady=True), s) for s in range(40)
+    ]
+    continuing = [
+        _steps_to_reach(Waypoint(target, np.eye(3), OPEN, steady=True, hesitate=False), s)
+        for s in range(40)
+    ]
+    assert set(continuing) == {moving}
+    assert min(hesitant) == moving and max(hesitant) >= moving + 8  # worse_2 pauses 8-30 steps
+
+
 def test_mean_jerk_of_known_curves() -> None:
     t = np.arange(50)[:, None] / 20.0
     assert mean_jerk(np.hstack([t, 2 * t, 0 * t])) == pytest.approx(0.0, abs=1e-6)
@@ -78,7 +121,7 @@ def test_mean_jerk_of_known_curves() -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "task", ["Can", "Square", "Stack", "StackThree", "Coffee", "ThreePieceAssembly"]
+    "task", ["Can", "Square", "Stack", "StackThree", "Coffee", "ThreePieceAssembly", "ToolHang"]
 )
 def test_expert_succeeds_on_a_few_seeds(task: str) -> None:
     env = make_env(task, horizon=default_horizon(task, "mh"))

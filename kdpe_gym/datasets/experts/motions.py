@@ -153,6 +153,7 @@ def servo_point(
     tolerance: float = 0.004,
     speed: float = 0.5,
     settle: int = 15,
+    hesitate: bool = True,
 ) -> Iterator[Waypoint]:
     """Shift the commanded hand until ``point()`` (a point of the held object) is at ``target``,
     i.e. until ``reached(target - point())``.
@@ -160,7 +161,7 @@ def servo_point(
     A loaded arm sags and lags under OSC, so the hand's command is corrected by the object's
     measured error (an integral action) rather than trusted open-loop. Correcting stops once
     the total shift would exceed ``max_correction``: the object is not following the hand.
-    ``tolerance``, ``speed`` and ``settle`` are those of each correcting waypoint.
+    ``tolerance``, ``speed``, ``settle`` and ``hesitate`` are those of each correcting waypoint.
     """
     start = ctx.follower.position.copy()
     for _ in range(iterations):
@@ -177,6 +178,7 @@ def servo_point(
             speed=speed,
             steady=True,
             settle=settle,
+            hesitate=hesitate,
         )
 
 

@@ -39,11 +39,14 @@ class Rollout:
 
 
 def default_horizon(task: str, profile: str) -> int:
-    """RoboMimic's rollout horizons: the registry's, plus 100 steps for slower mh operators."""
+    """The time limit of a demonstration: the registry's evaluation horizon for ph; for mh the
+    task's ``mh_collection_horizon``, by default RoboMimic's rule of 100 steps more."""
     from kdpe_gym.registry import task_spec
 
-    horizon = task_spec(task).horizon
-    return horizon + 100 if profile == "mh" else horizon
+    spec = task_spec(task)
+    if profile != "mh":
+        return spec.horizon
+    return spec.mh_collection_horizon or spec.horizon + 100
 
 
 def make_env(

@@ -29,6 +29,7 @@ from kdpe_gym.datasets.experts.motions import (
     top_down,
 )
 from kdpe_gym.datasets.experts.waypoints import CLOSED, OPEN, Waypoint
+from kdpe_gym.geometry.rotations import axis_angle_to_matrix
 
 UP = np.array([0.0, 0.0, 1.0])
 ARM_DIRECTION = np.array([-1.0, 0.0, 0.0])
@@ -45,9 +46,9 @@ RING_INNER = 0.0097
 """Half thickness of the tool's ring and the distance of its inner faces from its centre."""
 ARM_HALF = 0.00375
 """Half thickness of the frame's arm."""
-TIP_STEPS = 8
+TIP_STEPS = 12
 """Sub-waypoints of the ring's tipping about its inner edge."""
-TIP_HOLD = 4
+TIP_HOLD = 2
 """Steps held at each tipping sub-waypoint, for the hand's orientation to catch up."""
 TIP_GAIN = 0.7
 """Fraction of the ring's measured error added to the hand's command after each sub-waypoint."""
@@ -64,6 +65,12 @@ HOME_HEIGHT = 1.15
 """Height of the grip site (metres) at which the hand turns back to top-down after the frame."""
 TURN_BACK_YAW = np.pi
 """Yaw of the top-down hand the wrist turns back to after the frame (the measured choice)."""
+TIP_ROLL = -0.3
+"""Roll (radians) of the tool about the frame's arm, added in proportion over the tip. Tipping
+the ring turns the hand through the Panda's wrist singularity (joint 6 near pi, joints 5 and 7
+aligned); without a roll the wrist sometimes stays unflipped and joint 6 runs into its limit.
+The roll leaves the final ring plane unchanged (it turns about the arm) and makes the wrist
+flip through joint 5 the same way every time (see the README's expert table for the rates)."""
 
 
 def _pose(rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
@@ -105,7 +112,8 @@ def _servo(
 ) -> Iterator[Waypoint]:
     """:func:`~kdpe_gym.datasets.experts.motions.servo_point` for a point of the frame or the
     tool (its tip, its ring), to within ``tolerance`` in all three axes, in slower and tighter
-    steps than the default."""
+    steps than the default. A correction continues the move before it, so an operator does not
+    hesitate before it."""
     yield from servo_point(
         ctx,
         point,
@@ -117,6 +125,7 @@ def _servo(
         tolerance=0.003,
         speed=0.4,
         settle=settle,
+        hesitate=False,
     )
 
 
@@ -124,7 +133,7 @@ def script(ctx: ScriptContext) -> Iterator[Waypoint]:
     """Waypoints that insert the frame and hang the tool (see the module docstring)."""
     strategy = ctx.choose_strategy(3)
     arm = ARM_DIRECTION
-    yield Waypoint(ctx.follower.position.copy(), ctx.follower.rotation.copy(), OPEN, hold=15)
+    yield Waypoint(ctx.follower.position.copy(), ctx.follower.rotation.copy(), OPEN, hold=5)
     yield from _insert_frame(ctx, arm)
     yield from _hang_tool(ctx, carry=0.16 if strategy == 2 else 0.10)
 
@@ -192,7 +201,7 @@ def _insert_frame(ctx: ScriptContext, arm: np.ndarray) -> Iterator[Waypoint]:
     rise = np.array([here[0], here[1], max(here[2], above_pos[2])])
     yield Waypoint(rise, ctx.follower.rotation.copy(), CLOSED, tolerance=0.03, settle=10)
     mid = 0.5 * (rise + above_pos)
-    yield Waypoint(mid, above_rot, CLOSED, tolerance=0.03, speed=0.7, settle=10)
+    yield Waypoint(mid, above_rot, CLOSED, tolerance=0.03, settle=10)
     yield Waypoint(above_pos, above_rot, CLOSED, tolerance=0.01, speed=0.7, settle=30)
     tip = lambda: _site(ctx, "frame_tip_site")  # noqa: E731
     entry = hole + np.array([0.0, 0.0, TIP_ABOVE_HOLE])
@@ -213,7 +222,7 @@ def _insert_frame(ctx: ScriptContext, arm: np.ndarray) -> Iterator[Waypoint]:
         )
         yield from _servo(ctx, tip, goal, rot, iterations=4, tolerance=0.002)
     down = ctx.follower.position + np.array([0.0, 0.0, -(TIP_DEPTH - 0.03)])
-    yield Waypoint(down, rot, CLOSED, tolerance=0.006, speed=0.3, steady=True, settle=40)
+    yield Waypoint(down, rot, CLOSED, tolerance=0.006, speed=0.5, steady=True, settle=40)
     yield Waypoint(down, rot, OPEN, hold=12, steady=True)
     # Back out along the hand's pointing axis, rise, then turn back to a top-down hand, clear
     # of the frame, before heading for the tool: a turn on the way would sweep the wrist
@@ -254,7 +263,8 @@ def _hang_tool(ctx: ScriptContext, carry: float) -> Iterator[Waypoint]:
         # sideways (along ``lateral``) and swings down about the arm once released.
         z_axis = np.sin(theta) * along + np.cos(theta) * UP
         rotation = np.column_stack([lateral, np.cross(z_axis, lateral), z_axis])
-        return _hand_for(_pose(rotation, ring - rotation @ ring_local), in_hand)
+        roll = axis_angle_to_matrix(along * TIP_ROLL * theta / (0.5 * np.pi))
+        return _hand_for(_pose(roll @ rotation, ring - roll @ rotation @ ring_local), in_hand)
 
     def ring_point(s: float, z: float) -> np.ndarray:
         """A point ``s`` along the arm from the hook's centre, ``z`` above the arm's axis."""
@@ -298,6 +308,7 @@ def _hang_tool(ctx: ScriptContext, carry: float) -> Iterator[Waypoint]:
             speed=0.4,
             steady=True,
             settle=10,
+            hesitate=k == 1,
         )
         # The hand's orientation lags, and 0.1 m from the grip a few degrees move the ring by
         # centimetres: fold the ring's measured error into the next sub-waypoint.

@@ -32,7 +32,9 @@ class Waypoint:
     ``hold`` steps are spent at the target once reached (e.g. to let the fingers close);
     ``tolerance`` is the grip-site distance (metres) that counts as reached, waited for at most
     ``settle`` steps; ``speed`` scales the operator's step (slow, careful moves below 1);
-    ``steady`` suppresses the operator's jitter (insertions, where a shake would fail).
+    ``steady`` suppresses the operator's jitter (insertions, where a shake would fail);
+    ``hesitate=False`` marks a waypoint that continues the previous move (a servo correction, a
+    sub-step of one turn), before which an operator does not pause.
     """
 
     position: np.ndarray
@@ -43,6 +45,7 @@ class Waypoint:
     settle: int = 25
     speed: float = 1.0
     steady: bool = False
+    hesitate: bool = True
 
 
 StepFn = Callable[[np.ndarray], bool]
@@ -106,7 +109,7 @@ class WaypointFollower:
         if not self.alive:
             return False
         op = self.operator
-        if op.pause_prob > 0 and self.rng.random() < op.pause_prob:
+        if waypoint.hesitate and op.pause_prob > 0 and self.rng.random() < op.pause_prob:
             low, high = op.pause_steps
             if not self.hold(int(self.rng.integers(low, high + 1)), steady=waypoint.steady):
                 return False
