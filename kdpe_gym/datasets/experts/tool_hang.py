@@ -262,9 +262,9 @@ def _hang_tool(ctx: ScriptContext, carry: float) -> Iterator[Waypoint]:
         # theta = 0: flat; theta = pi/2: the ring's axis along the arm. The handle stays
         # sideways (along ``lateral``) and swings down about the arm once released.
         z_axis = np.sin(theta) * along + np.cos(theta) * UP
-        rotation = np.column_stack([lateral, np.cross(z_axis, lateral), z_axis])
         roll = axis_angle_to_matrix(along * TIP_ROLL * theta / (0.5 * np.pi))
-        return _hand_for(_pose(roll @ rotation, ring - roll @ rotation @ ring_local), in_hand)
+        rotation = roll @ np.column_stack([lateral, np.cross(z_axis, lateral), z_axis])
+        return _hand_for(_pose(rotation, ring - rotation @ ring_local), in_hand)
 
     def ring_point(s: float, z: float) -> np.ndarray:
         """A point ``s`` along the arm from the hook's centre, ``z`` above the arm's axis."""
