@@ -68,10 +68,10 @@ def throughput(task: str, demos: int, images: bool) -> float:
 
 def main() -> None:
     """Parse arguments, run the measurements, print the tables."""
-    from kdpe_gym.datasets.experts import SCRIPTS
+    from kdpe_gym.datasets.experts import tasks_with_experts
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tasks", nargs="+", default=sorted(SCRIPTS))
+    parser.add_argument("--tasks", nargs="+", default=tasks_with_experts())
     parser.add_argument("--profiles", nargs="+", default=["ph", "mh"])
     parser.add_argument("--seeds", type=int, default=100)
     parser.add_argument("--demos", type=int, default=10, help="demos per throughput run")

@@ -43,8 +43,9 @@ def main() -> None:
     )
     args = parser.parse_args()
 
-    from kdpe_gym.benchmark.commands import bench_from_args
-    from kdpe_gym.benchmark.report import bar_plot, markdown_table
+    from kdpe_gym.benchmark.commands import run_bench
+    from kdpe_gym.benchmark.config import PRESETS, BenchConfig, CheckpointSpec
+    from kdpe_gym.benchmark.manipulation_report import bar_plot, markdown_table
     from kdpe_gym.datasets.collect import CollectionConfig, collect
     from kdpe_gym.datasets.lerobot_io import is_complete
     from kdpe_gym.training.presets import get_preset
@@ -68,19 +69,27 @@ def main() -> None:
         resume = run_file.exists()
         train(data, ckpt, preset, observations="image", resume=resume, device=args.device)
 
-    bench = ["--tasks", args.task, "--checkpoints", f"{args.task}/{args.profile}={ckpt}"]
-    bench += ["--obs-mode", "image", "--device", args.device]
-    if args.paper:
-        bench += ["--preset", "paper"]
-    else:
-        bench += ["--preset", "quick", "--episodes", str(args.episodes)]
-        bench += ["--repeats", str(args.repeats), "--population", str(args.population)]
-        bench += ["--max-steps", str(args.max_steps), "--threads", "1"]
-        bench += ["--processes", str(args.processes)]
+    sizes = dict(PRESETS["paper" if args.paper else "quick"])
+    if not args.paper:
+        sizes.update(
+            episodes=args.episodes, repeats=args.repeats, population=args.population, threads=1
+        )
     records = []
-    for variant, extra in (("standard", []), ("colorshift", ["--perturbed"])):
+    for variant, perturbed in (("standard", False), ("colorshift", True)):
         run_dir = out / f"bench_{variant}"
-        bench_from_args([*bench, *extra, "--out", str(run_dir)])
+        config = BenchConfig(
+            tasks=(args.task,),
+            checkpoints=(CheckpointSpec(args.task, args.profile, str(ckpt)),),
+            perturbed=perturbed,
+            max_steps=None if args.paper else args.max_steps,
+            **{**sizes, "obs_mode": "image", "device": args.device},
+        )
+        run_bench(
+            config,
+            run_dir,
+            resume=(run_dir / "run.json").exists(),
+            processes=1 if args.paper else args.processes,
+        )
         lines = (run_dir / "records.jsonl").read_text().splitlines()
         records += [json.loads(line) for line in lines if line.strip()]
     table = markdown_table(records)

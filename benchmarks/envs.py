@@ -29,6 +29,7 @@ import gymnasium as gym
 import numpy as np
 
 import kdpe_gym  # noqa: F401  (registers the ids)
+from kdpe_gym.contracts.control import CONTROL_FREQUENCY_HZ
 from kdpe_gym.envs.global_rng import scoped_global_seed
 from kdpe_gym.registry import TASKS, TaskSpec
 
@@ -53,7 +54,7 @@ def raw_robosuite_env(spec: TaskSpec, cameras: tuple[str, ...] = (), image_size:
             camera_widths=image_size,
             use_object_obs=True,
             reward_shaping=False,
-            control_freq=20,
+            control_freq=CONTROL_FREQUENCY_HZ,
             horizon=10**9,
             ignore_done=True,
         )

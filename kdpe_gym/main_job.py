@@ -14,13 +14,17 @@ that is faster than one process with two threads.
 from __future__ import annotations
 
 import argparse
-import logging
 import os
-import subprocess
+import queue
 import sys
 import time
+import traceback
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
+
+from kdpe_gym.envs.robosuite_logging import quiet_robosuite_logger
 
 QUALITIES = ("ph", "mh")
 
@@ -42,51 +46,174 @@ class MainJobSettings:
     seed: int = 0
     processes: int = 2
     """Benchmark policy processes side by side, one torch thread each (the 2 cores)."""
+    train_seeds: tuple[int, ...] = ()
+    """Training seeds per dataset (several: one checkpoint each, one column, its spread in the
+    report); empty: the preset's seed, one checkpoint."""
+    mh_horizon: bool = False
+    """Evaluate the mh policy at the thesis' mh horizon when ``max_steps`` is not given."""
 
+    def horizon(self, quality: str) -> int:
+        """The benchmark horizon of the ``quality`` policy: ``max_steps``, else the thesis' mh
+        horizon for mh (with ``mh_horizon``), else :func:`default_max_steps`."""
+        from kdpe_gym.registry import task_spec
 
-LIFT_MAX_STEPS = 300
-"""The main job's Lift horizon: 3.3x the mean length of the scripted mh demos (90 steps),
-short of robomimic's 400 so that failed episodes fit the 20-minute budget."""
+        if self.max_steps is not None:
+            return self.max_steps
+        if quality == "mh" and self.mh_horizon:
+            return task_spec(self.task).eval_horizon("mh")
+        return default_max_steps(self.task)
 
 
 def default_max_steps(task: str) -> int:
-    """The benchmark horizon the main job uses for ``task`` unless told otherwise:
-    :data:`LIFT_MAX_STEPS` for Lift, the task's registered (robomimic) horizon otherwise."""
+    """The benchmark horizon the main job uses for ``task`` unless told otherwise: the
+    registry row's ``quick_horizon`` (Lift: 300, 3.3x the mean length of the scripted mh demos,
+    which keeps the job inside its CPU budget), else its registered (robomimic) horizon."""
     from kdpe_gym.registry import task_spec
 
     spec = task_spec(task)
-    return LIFT_MAX_STEPS if spec.name == "Lift" else spec.horizon
+    return spec.quick_horizon or spec.horizon
 
 
-def _run_parallel(commands: list[list[str]], logs: list[Path]) -> None:
-    """Run the commands side by side (one torch thread each); fail if any fails."""
-    env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    env.setdefault("MUJOCO_GL", "egl")
-    env.setdefault("HF_HUB_OFFLINE", "1")
-    procs = []
-    for command, log in zip(commands, logs, strict=True):
-        log.parent.mkdir(parents=True, exist_ok=True)
-        handle = open(log, "a")
-        procs.append(
-            (subprocess.Popen(command, stdout=handle, stderr=subprocess.STDOUT, env=env), handle)
-        )
-    failed = []
-    for (proc, handle), command, log in zip(procs, commands, logs, strict=True):
-        code = proc.wait()
-        handle.close()
-        if code != 0:
-            failed.append(f"`{' '.join(command)}` exited with {code} (log: {log})")
+@dataclass(frozen=True)
+class StageJob:
+    """One job of a parallel stage: a typed call run in its own process.
+
+    ``target`` is a module-level function called as ``target(**kwargs, on_progress=callback)``;
+    the callback takes ``(done, total)`` and drives the job's progress bar in the parent.
+    Everything the job prints goes to ``log``.
+    """
+
+    name: str
+    target: Callable[..., object]
+    kwargs: dict[str, Any]
+    total: int
+    log: Path
+
+
+def _job_process(job: StageJob, key: int, updates: Any) -> None:
+    """Body of a stage process: one torch thread, output to the job's log, progress to the
+    parent; a failure is sent as its traceback."""
+    import torch
+
+    torch.set_num_threads(1)
+    job.log.parent.mkdir(parents=True, exist_ok=True)
+    with open(job.log, "a") as log:
+        os.dup2(log.fileno(), 1)
+        os.dup2(log.fileno(), 2)
+        sys.stdout = sys.stderr = log
+        quiet_robosuite_logger()
+        try:
+            job.target(**job.kwargs, on_progress=lambda done, total: updates.put((key, done)))
+        except BaseException:
+            updates.put((key, "error:" + traceback.format_exc()))
+            raise
+        finally:
+            log.flush()
+    updates.put((key, "done"))
+
+
+def run_parallel(jobs: list[StageJob], progress: bool = True) -> None:
+    """Run ``jobs`` side by side (one process and one torch thread each, the machine's two
+    cores), with one progress bar per job; raise naming every job that failed and its log."""
+    import multiprocessing
+
+    from tqdm.auto import tqdm
+
+    if not jobs:
+        return
+    context = multiprocessing.get_context("spawn")
+    updates = context.Queue()
+    threads = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    previous = {k: os.environ.get(k) for k in threads}
+    os.environ.update(threads)  # inherited by the spawned processes only
+    try:
+        procs = [
+            context.Process(target=_job_process, args=(job, i, updates), name=job.name)
+            for i, job in enumerate(jobs)
+        ]
+        for proc in procs:
+            proc.start()
+    finally:
+        for key, value in previous.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+    bars = [
+        tqdm(total=job.total, desc=job.name, position=i, leave=True, disable=not progress)
+        for i, job in enumerate(jobs)
+    ]
+    failed: dict[int, str] = {}
+    finished: set[int] = set()
+    try:
+        while len(finished) < len(jobs):
+            try:
+                key, value = updates.get(timeout=1.0)
+            except queue.Empty:
+                for i, proc in enumerate(procs):
+                    if i not in finished and proc.exitcode is not None:
+                        finished.add(i)
+                        if proc.exitcode != 0 and i not in failed:
+                            failed[i] = f"exit code {proc.exitcode}"
+                continue
+            if value == "done":
+                finished.add(key)
+            elif isinstance(value, str) and value.startswith("error:"):
+                failed[key] = value.strip().splitlines()[-1]
+            else:
+                bars[key].n = int(value)
+                bars[key].refresh()
+        for proc in procs:
+            proc.join()
+    finally:
+        for bar in bars:
+            bar.close()
+        for proc in procs:
+            if proc.is_alive():
+                proc.terminate()
+                proc.join()
     if failed:
-        raise RuntimeError("; ".join(failed))
+        raise RuntimeError(
+            "; ".join(
+                f"{jobs[i].name} failed ({why}; log: {jobs[i].log})" for i, why in failed.items()
+            )
+        )
 
 
-def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "kdpe_gym.cli", *args]
+def collect_job(
+    task: str, profile: str, episodes: int, seed: int, out: str, resume: bool, on_progress
+) -> None:
+    """A main-job collection: ``kdpe-gym collect`` with these arguments."""
+    from kdpe_gym.datasets.collect import CollectionConfig, collect
+
+    config = CollectionConfig(task=task, profile=profile, episodes=episodes, seed=seed)
+    collect(config, out, resume=resume, progress=False, on_progress=on_progress)
 
 
-def run_main_job(out: Path, settings: MainJobSettings, workers: int = 1) -> str:
+def train_job(
+    dataset: str, out: str, steps: int, resume: bool, seed: int | None, on_progress
+) -> None:
+    """A main-job training: ``kdpe-gym train --preset cpu-small`` with these arguments."""
+    from kdpe_gym.training.presets import get_preset
+    from kdpe_gym.training.trainer import train
+
+    preset = get_preset("cpu-small").with_overrides(steps=steps, seed=seed)
+    train(
+        dataset,
+        out,
+        preset,
+        resume=resume,
+        progress=False,
+        on_step=lambda step, loss: on_progress(step, steps),
+    )
+
+
+def run_main_job(
+    out: Path, settings: MainJobSettings, workers: int = 1, progress: bool = True
+) -> str:
     """Run (or resume) every stage into ``out`` and return the Markdown report."""
-    from kdpe_gym.benchmark.commands import bench_from_args
+    from kdpe_gym.benchmark.commands import run_bench
+    from kdpe_gym.benchmark.config import PRESETS, BenchConfig, CheckpointSpec, SamplerSpec
     from kdpe_gym.datasets.lerobot_io import is_complete
 
     out.mkdir(parents=True, exist_ok=True)
@@ -94,95 +221,84 @@ def run_main_job(out: Path, settings: MainJobSettings, workers: int = 1) -> str:
     timings: dict[str, float] = {}
 
     start = time.perf_counter()
-    collect, logs = [], []
+    jobs = []
     for quality in QUALITIES:
         data = out / "data" / f"{task.lower()}_{quality}"
         if data.exists() and is_complete(data):
             continue
-        cmd = [
-            "collect",
-            "--task",
-            task,
-            "--profile",
-            quality,
-            "--episodes",
-            str(settings.demos),
-            "--seed",
-            str(settings.seed),
-            "--out",
-            str(data),
-        ]
-        collect.append(_cli(*cmd, *(["--resume"] if data.exists() else [])))
-        logs.append(out / "logs" / f"collect_{quality}.log")
-    print(
-        f"[1/3] collecting {len(collect)} dataset(s) of {settings.demos} {task} demos", flush=True
-    )
-    _run_parallel(collect, logs)
+        kwargs = dict(
+            task=task,
+            profile=quality,
+            episodes=settings.demos,
+            seed=settings.seed,
+            out=str(data),
+            resume=data.exists(),
+        )
+        log = out / "logs" / f"collect_{quality}.log"
+        jobs.append(StageJob(f"collect {quality}", collect_job, kwargs, settings.demos, log))
+    print(f"[1/3] collecting {len(jobs)} dataset(s) of {settings.demos} {task} demos", flush=True)
+    run_parallel(jobs, progress)
     timings["collect"] = time.perf_counter() - start
 
     start = time.perf_counter()
-    trains, logs = [], []
+    jobs = []
+    columns = []
     for quality in QUALITIES:
         data = out / "data" / f"{task.lower()}_{quality}"
-        ckpt = out / "checkpoints" / f"{task.lower()}_{quality}"
-        if (ckpt / "config.json").exists() and _finished(ckpt, settings.train_steps):
-            continue
-        cmd = [
-            "train",
-            "--dataset",
-            str(data),
-            "--preset",
-            "cpu-small",
-            "--steps",
-            str(settings.train_steps),
-            "--out",
-            str(ckpt),
-        ]
-        trains.append(_cli(*cmd, *(["--resume"] if ckpt.exists() else [])))
-        logs.append(out / "logs" / f"train_{quality}.log")
+        for seed in settings.train_seeds or (None,):
+            name = f"{task.lower()}_{quality}" + ("" if seed is None else f"_seed{seed}")
+            ckpt = out / "checkpoints" / name
+            columns.append(
+                CheckpointSpec(
+                    task=task,
+                    quality=quality,
+                    path=str(ckpt),
+                    env_kwargs=(("max_episode_steps", settings.horizon(quality)),),
+                )
+            )
+            if (ckpt / "config.json").exists() and _finished(ckpt, settings.train_steps):
+                continue
+            kwargs = dict(
+                dataset=str(data),
+                out=str(ckpt),
+                steps=settings.train_steps,
+                resume=ckpt.exists(),
+                seed=seed,
+            )
+            log = out / "logs" / f"train_{name[len(task) + 1 :]}.log"
+            jobs.append(StageJob(f"train {name}", train_job, kwargs, settings.train_steps, log))
     print(
-        f"[2/3] training {len(trains)} cpu-small policy(ies), {settings.train_steps} steps",
+        f"[2/3] training {len(jobs)} cpu-small policy(ies), {settings.train_steps} steps",
         flush=True,
     )
-    _run_parallel(trains, logs)
+    run_parallel(jobs, progress)
     timings["train"] = time.perf_counter() - start
 
     start = time.perf_counter()
     print("[3/3] benchmarking dp, kdpe, tr-kdpe, kdpe-ood", flush=True)
-    checkpoints = ",".join(
-        f"{task}/{q}={out / 'checkpoints' / f'{task.lower()}_{q}'}" for q in QUALITIES
+    quick = dict(PRESETS["quick"])
+    quick.update(
+        episodes=settings.episodes,
+        repeats=settings.repeats,
+        population=settings.population,
+        sampler=SamplerSpec.parse(settings.sampler),
+        videos=settings.videos,
+        threads=1,
     )
-    bench_args = [
-        "--tasks",
-        task,
-        "--checkpoints",
-        checkpoints,
-        "--preset",
-        "quick",
-        "--episodes",
-        str(settings.episodes),
-        "--repeats",
-        str(settings.repeats),
-        "--population",
-        str(settings.population),
-        "--sampler",
-        settings.sampler,
-        "--videos",
-        str(settings.videos),
-        "--max-steps",
-        str(settings.max_steps or default_max_steps(task)),
-        "--threads",
-        "1",
-        "--processes",
-        str(settings.processes),
-        "--out",
-        str(out / "bench"),
-    ]
-    report = bench_from_args([*bench_args, "--workers", str(workers)])
+    config = BenchConfig(tasks=(task,), checkpoints=tuple(columns), **quick)
+    bench_dir = out / "bench"
+    report = run_bench(
+        config,
+        bench_dir,
+        resume=(bench_dir / "run.json").exists(),
+        workers=workers,
+        processes=settings.processes,
+        progress=progress,
+    )
     timings["bench"] = time.perf_counter() - start
     summary = ", ".join(f"{k} {v / 60:.1f} min" for k, v in timings.items())
     report += f"\n\nMain job stage times (this run): {summary}\n"
-    (out / "bench" / "report.md").write_text(report)
+    (bench_dir / "report.md").write_text(report)
     return report
 
 
@@ -226,6 +342,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "length, which keeps the job within 20 minutes; robomimic's is 400; other tasks: "
         "their registered horizon)",
     )
+    parser.add_argument(
+        "--train-seeds",
+        help="comma-separated training seeds: one policy per seed and dataset, sharing the "
+        "dataset's report column (its spread over seeds is reported); default: one policy",
+    )
+    parser.add_argument(
+        "--mh-horizon",
+        action=argparse.BooleanOptionalAction,
+        default=defaults.mh_horizon,
+        help="evaluate the mh policy at the thesis' mh horizon (Lift: 500) instead of the "
+        "ph policy's",
+    )
     parser.add_argument("--workers", type=int, default=1, help="vector-env width per process")
     parser.add_argument(
         "--processes",
@@ -234,6 +362,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="benchmark policy processes side by side (one torch thread each)",
     )
     parser.set_defaults(func=_main)
+
+
+def _seeds(text: str | None) -> tuple[int, ...]:
+    from kdpe_gym.errors import InputError
+
+    items = [t.strip() for t in (text or "").split(",") if t.strip()]
+    if not all(t.isdigit() for t in items):
+        raise InputError(f"--train-seeds takes comma-separated integers, got {text!r}")
+    return tuple(int(t) for t in items)
 
 
 def _main(args: argparse.Namespace) -> int:
@@ -248,7 +385,9 @@ def _main(args: argparse.Namespace) -> int:
         videos=args.videos,
         max_steps=args.max_steps,
         processes=args.processes,
+        train_seeds=_seeds(args.train_seeds),
+        mh_horizon=args.mh_horizon,
     )
-    logging.getLogger("robosuite_logs").setLevel(logging.ERROR)
+    quiet_robosuite_logger()
     print(run_main_job(args.out, settings, workers=args.workers))
     return 0

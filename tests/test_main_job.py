@@ -1,5 +1,7 @@
 """The README's main job end to end at toy sizes: collect → train → bench → report, resumable."""
 
+import json
+
 import pytest
 
 from kdpe_gym.main_job import MainJobSettings, run_main_job
@@ -22,13 +24,14 @@ def test_main_job_runs_end_to_end_and_resumes(tmp_path):
     again = run_main_job(tmp_path, settings)
     assert (bench / "records.jsonl").read_text().splitlines() == records
     assert again.split("Main job stage times")[0] == report.split("Main job stage times")[0]
-    assert '"max_steps": 10' in (bench / "run.json").read_text()
+    assert {json.loads(r)["max_steps"] for r in records} == {10}
 
 
 def test_default_horizon_is_shortened_for_lift_only():
-    from kdpe_gym.main_job import LIFT_MAX_STEPS, default_max_steps
+    from kdpe_gym.main_job import default_max_steps
+    from kdpe_gym.registry import task_spec
 
-    assert default_max_steps("Lift") == LIFT_MAX_STEPS == 300
+    assert default_max_steps("Lift") == task_spec("Lift").quick_horizon == 300
     assert default_max_steps("Can") == 400 and default_max_steps("StackThree") == 700
     with pytest.raises(ValueError, match="Juggle"):
         default_max_steps("Juggle")

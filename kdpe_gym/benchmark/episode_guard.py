@@ -45,7 +45,7 @@ class EpisodeGuard(gym.Wrapper):
             obs, info = self.env.reset(seed=seed, options=options or None)
         except Exception as err:  # recorded, not raised: the run goes on
             self._ended = True
-            self._last_obs = self.observation_space.sample() * 0
+            self._last_obs = placeholder_observation(self.observation_space)
             return self._last_obs, {"episode_end": True, "error": _describe(err)}
         self._ended = False
         self._last_obs = obs
@@ -98,6 +98,28 @@ class EpisodeGuard(gym.Wrapper):
         imageio.mimsave(tmp, self._frames, fps=fps, macro_block_size=1)
         tmp.replace(self._video_path)
         self._frames = []
+
+
+def placeholder_observation(space: gym.Space) -> Any:
+    """A valid observation of ``space`` carrying no information (zeros, clipped to the
+    bounds), returned for an episode whose ``reset`` failed; works for every space type."""
+    if isinstance(space, gym.spaces.Box):
+        return np.clip(np.zeros(space.shape, space.dtype), space.low, space.high).astype(
+            space.dtype
+        )
+    if isinstance(space, gym.spaces.Dict):
+        return {key: placeholder_observation(sub) for key, sub in space.spaces.items()}
+    if isinstance(space, gym.spaces.Tuple):
+        return tuple(placeholder_observation(sub) for sub in space.spaces)
+    if isinstance(space, gym.spaces.Discrete):
+        return np.int64(space.start)
+    if isinstance(space, gym.spaces.MultiDiscrete):
+        return np.zeros(space.shape, space.dtype) + space.start
+    if isinstance(space, gym.spaces.MultiBinary):
+        return np.zeros(space.shape, space.dtype)
+    if isinstance(space, gym.spaces.Text):
+        return space.character_list[0] * space.min_length if space.min_length else ""
+    raise TypeError(f"no placeholder observation for {type(space).__name__}")
 
 
 def _describe(err: BaseException) -> str:

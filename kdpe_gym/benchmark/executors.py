@@ -54,6 +54,8 @@ def run_benchmark(
     if processes < 1:
         raise ValueError(f"processes must be at least 1, got {processes}")
     pending, total = pending_episodes(config, store)
+    if pending:
+        check_columns(config)
     bar = tqdm(
         total=total,
         initial=total - len(pending),
@@ -85,6 +87,39 @@ def run_benchmark(
     finally:
         bar.close()
     return len(pending)
+
+
+def check_columns(config: BenchConfig) -> None:
+    """Refuse, before the first episode, what would make every episode of a column fail: a
+    checkpoint or artifact that does not exist, or a policy whose observation keys or action
+    layout do not fit its column's env (an agent with ``check_env``)."""
+    import gymnasium as gym
+
+    from kdpe_gym.benchmark.methods import method_spec
+    from kdpe_gym.benchmark.plan import plan_episodes
+    from kdpe_gym.benchmark.runner import build_agents, env_kwargs
+    from kdpe_gym.errors import InputError
+
+    config.check_paths()
+    checked: set[str] = set()
+    for spec in plan_episodes(config):
+        if method_spec(spec.method).artifact != "column" or spec.checkpoint in checked:
+            continue
+        checked.add(spec.checkpoint)
+        kwargs = {k: v for k, v in env_kwargs(config, spec).items() if k != "render_mode"}
+        env = gym.make(spec.env_id, **kwargs)
+        try:
+            agent = build_agents(spec, config, [None])[0]
+            check = getattr(agent, "check_env", None)
+            if check is not None:
+                try:
+                    check(env)
+                except ValueError as err:
+                    raise InputError(
+                        f"checkpoint {spec.checkpoint} does not fit {spec.env_id}: {err}"
+                    ) from None
+        finally:
+            env.close()
 
 
 def interleaved_chunks(pending: list[EpisodeSpec], size: int) -> list[list[EpisodeSpec]]:

@@ -6,12 +6,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from kdpe_gym.benchmark.config import BenchConfig, CheckpointSpec
+from kdpe_gym.benchmark.config import BenchConfig, CheckpointSpec, EnvKwargs, freeze_kwargs
 
 
 @dataclass(frozen=True)
 class EpisodeSpec:
-    """One rollout: which policy, which selector, which scene and which noise.
+    """One episode: which column (checkpoint or setting), which method, scene and noise.
 
     ``env_seed`` is the scene (the same for every method); the diffusion noise of decision k is
     derived from (``env_seed``, k) by the policy, so it is shared by every method too;
@@ -27,6 +27,10 @@ class EpisodeSpec:
     episode: int
     env_seed: int
     selector_seed: int
+    env_kwargs: EnvKwargs = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "env_kwargs", freeze_kwargs(self.env_kwargs))
 
     @property
     def key(self) -> tuple[str, str, str, str, int, int]:
@@ -51,7 +55,7 @@ def selector_seed(base_seed: int, method: str, repeat: int) -> int:
 
 
 def plan_episodes(config: BenchConfig) -> list[EpisodeSpec]:
-    """Every episode of the run, in a fixed order (checkpoint, method, repeat, episode)."""
+    """Every episode of the run, in a fixed order (column, method, repeat, episode)."""
     specs: list[EpisodeSpec] = []
     checkpoints: tuple[CheckpointSpec, ...] = config.checkpoints
     for ckpt in checkpoints:
@@ -71,6 +75,7 @@ def plan_episodes(config: BenchConfig) -> list[EpisodeSpec]:
                             episode=episode,
                             env_seed=config.base_seed + episode,
                             selector_seed=seed,
+                            env_kwargs=ckpt.env_kwargs,
                         )
                     )
     return specs

@@ -1,17 +1,23 @@
 """Run the planned episodes and append one record per finished episode to the store.
 
-Episodes that share a policy (same checkpoint, method and repeat) run in one gymnasium vector
-env of ``workers`` slots: each slot plays its episode and is restarted on the next pending one
-as soon as it finishes. Every slot has its own :class:`~kdpe_gym.wrappers.policies.SelectionPolicy`
-over one shared model, so each decision samples its population in a batch of its own: an
+Episodes that share an agent (same column, method and repeat) run in one gymnasium vector env
+of ``workers`` slots: each slot plays its episode and is restarted on the next pending one as
+soon as it finishes. Every slot has its own agent, built from the method registry, so each
 episode's numbers depend only on its :class:`~kdpe_gym.benchmark.plan.EpisodeSpec`, never on
 which episodes run beside it. That is what makes a resumed run, a run with more workers and a
-Ray run give the same records as an uninterrupted local one.
+Ray run give the same records as an uninterrupted local one, in every env family.
+
+A record holds the episode's spec, the guard's outcome (success at any step, steps, error,
+wall time, video), the family's metrics from the env's final ``info`` (the family report's
+``RECORD_INFO_KEYS``) and the agent's own ``episode_stats()``.
 """
 
 from __future__ import annotations
 
+import copy
 import functools
+import importlib
+import math
 import time
 from collections import deque
 from collections.abc import Callable, Iterable
@@ -22,31 +28,54 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from kdpe_gym.benchmark.config import BenchConfig
+from kdpe_gym.benchmark.config import BenchConfig, CheckpointSpec
 from kdpe_gym.benchmark.episode_guard import EpisodeGuard
+from kdpe_gym.benchmark.families import family_for_env, family_spec
+from kdpe_gym.benchmark.methods import method_spec
 from kdpe_gym.benchmark.plan import EpisodeSpec
+from kdpe_gym.contracts.agent import Agent, AgentContext
 
 Sink = Callable[[dict[str, Any]], None]
 
 
-def make_guarded_env(env_id: str, kwargs: dict[str, Any]) -> gym.Env:
+def make_guarded_env(env_id: str, kwargs: dict[str, Any], plugins: tuple[str, ...] = ()) -> gym.Env:
     """``gym.make(env_id, **kwargs)`` wrapped in an :class:`EpisodeGuard` (picklable factory)."""
     import kdpe_gym  # noqa: F401  (registers the ids in spawned worker processes)
+    from kdpe_gym.benchmark.methods import import_plugins
 
+    import_plugins(plugins)
     return EpisodeGuard(gym.make(env_id, **kwargs))
 
 
-def env_kwargs(config: BenchConfig) -> dict[str, Any]:
-    """Keyword arguments of ``gym.make`` for this run."""
+def env_kwargs(config: BenchConfig, spec: EpisodeSpec | None = None) -> dict[str, Any]:
+    """Keyword arguments of ``gym.make`` for one episode's column (or the run's defaults)."""
     kwargs: dict[str, Any] = {}
-    if any(config.env_id(t).startswith("kdpe_gym/") for t in config.tasks):
-        kwargs.update(obs_mode=config.obs_mode, action_mode="abs_rot6d")
-    if config.max_steps is not None:
-        kwargs["max_episode_steps"] = config.max_steps
+    env_ids = [spec.env_id] if spec else [config.env_id(t) for t in config.tasks]
+    family = family_for_env(env_ids[0])
+    kwargs.update(family_spec(family).env_kwargs)
+    if family == "manipulation" and all(e.startswith("kdpe_gym/") for e in env_ids):
+        kwargs["obs_mode"] = config.obs_mode
+    elif family == "manipulation":
+        kwargs.pop("action_mode", None)
+    column = None
+    if spec is not None:
+        kwargs.update(dict(spec.env_kwargs))
+        column = CheckpointSpec(spec.task, spec.quality, spec.checkpoint, spec.env_kwargs)
+    max_steps = config.max_steps_for(column) if column else config.max_steps
+    if max_steps is not None and "max_episode_steps" not in kwargs:  # a column's own wins
+        kwargs["max_episode_steps"] = max_steps
     if config.videos > 0:
         kwargs["render_mode"] = "rgb_array"
     kwargs.update(config.env_kwargs)
     return kwargs
+
+
+def registered_horizon(env_id: str) -> int | None:
+    """The ``max_episode_steps`` an id is registered with (``module:Id`` ids import module)."""
+    if ":" in env_id:
+        module, _, env_id = env_id.partition(":")
+        importlib.import_module(module)
+    return gym.spec(env_id).max_episode_steps
 
 
 def video_path(run_dir: Path, spec: EpisodeSpec, config: BenchConfig) -> Path | None:
@@ -57,73 +86,85 @@ def video_path(run_dir: Path, spec: EpisodeSpec, config: BenchConfig) -> Path | 
     return run_dir / "videos" / name.replace("/", "-")
 
 
-def _make_vector_env(spec: EpisodeSpec, config: BenchConfig, width: int) -> gym.vector.VectorEnv:
-    factory = functools.partial(make_guarded_env, spec.env_id, env_kwargs(config))
+def _make_vector_env(
+    spec: EpisodeSpec, config: BenchConfig, width: int, in_process: bool
+) -> gym.vector.VectorEnv:
+    factory = functools.partial(
+        make_guarded_env, spec.env_id, env_kwargs(config, spec), config.plugins
+    )
     mode = gym.vector.AutoresetMode.DISABLED
-    if width == 1:
-        return gym.vector.SyncVectorEnv([factory], autoreset_mode=mode)
+    if width == 1 or in_process:
+        return gym.vector.SyncVectorEnv([factory] * width, autoreset_mode=mode)
     return gym.vector.AsyncVectorEnv(
         [factory] * width, autoreset_mode=mode, context="spawn", shared_memory=False
     )
 
 
-def _make_policies(spec: EpisodeSpec, config: BenchConfig, width: int):
-    from kdpe_gym.selection import make_selector
-    from kdpe_gym.wrappers.policies import SelectionPolicy
-    from kdpe_gym.wrappers.sampler import DiffusionPopulationSampler
-
-    sampler = DiffusionPopulationSampler.from_pretrained(
-        spec.checkpoint, config.sampler.scheduler, config.sampler.steps, config.device
-    )
+def build_agents(spec: EpisodeSpec, config: BenchConfig, envs: list[gym.Env | None]) -> list[Agent]:
+    """One agent per slot for ``spec``'s (column, method, repeat), built by the method's
+    registry entry; privileged methods get their slot's in-process env."""
+    method = method_spec(spec.method)
+    column = CheckpointSpec(spec.task, spec.quality, spec.checkpoint, spec.env_kwargs)
     return [
-        SelectionPolicy(
-            sampler,
-            make_selector(spec.method, seed=spec.selector_seed),
-            population_size=config.population,
-            seed=spec.env_seed,
-            selection_seed=spec.selector_seed,
+        method.build(
+            AgentContext(
+                method=spec.method,
+                artifact=config.artifact_for(spec.method, column),
+                options=config.agent_options(),
+                selector_seed=spec.selector_seed,
+                env=env,
+            )
         )
-        for _ in range(width)
+        for env in envs
     ]
 
 
-def _selection_stats(records: list) -> dict[str, float | int | None]:
-    if not records:
-        return {
-            "decisions": 0,
-            "choices": [],
-            "score_chosen_mean": None,
-            "score_gap_mean": None,
-            "population_spread_mean": None,
-        }
-    summaries = [r.summary() for r in records]
-    return {
-        "decisions": len(records),
-        "choices": [int(r.index) for r in records],
-        "score_chosen_mean": float(np.mean([s["score_chosen"] for s in summaries])),
-        "score_gap_mean": float(np.mean([s["score_max"] - s["score_min"] for s in summaries])),
-        "population_spread_mean": float(np.mean([s["spread_pos"] for s in summaries])),
-    }
+def _json_safe(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, str | int | float | bool) or value is None:
+        return value
+    if isinstance(value, np.ndarray) and value.size <= 64:
+        return [_json_safe(v) for v in value.tolist()]
+    if isinstance(value, list | tuple) and len(value) <= 64:
+        return [_json_safe(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    return None
+
+
+def _unbatch(space: gym.Space, batch: Any, width: int) -> list[Any]:
+    """The per-slot observations of a batched one (copied: vector envs reuse buffers)."""
+    return [copy.deepcopy(row) for row in gym.vector.utils.iterate(space, batch)][:width]
 
 
 def run_group(
     specs: list[EpisodeSpec], config: BenchConfig, workers: int, run_dir: Path, sink: Sink
 ) -> None:
-    """Run episodes that share one (checkpoint, method, repeat), handing each record to ``sink``
+    """Run episodes that share one (column, method, repeat), handing each record to ``sink``
     as soon as its episode ends."""
     if not specs:
         return
     if len({s.group for s in specs}) != 1:
         raise ValueError("run_group needs episodes of one (env, checkpoint, method, repeat)")
     width = max(1, min(workers, len(specs)))
-    policies = _make_policies(specs[0], config, width)
-    venv = _make_vector_env(specs[0], config, width)
-    action_dim = int(np.prod(venv.single_action_space.shape))
+    method = method_spec(specs[0].method)
+    venv = _make_vector_env(specs[0], config, width, in_process=method.privileged)
     try:
+        envs = list(venv.envs) if method.privileged else [None] * width
+        agents = build_agents(specs[0], config, envs)
+        info_keys = family_spec(family_for_env(specs[0].env_id)).record_info_keys()
+        horizon = env_kwargs(config, specs[0]).get("max_episode_steps") or registered_horizon(
+            specs[0].env_id
+        )
+        action_space = venv.single_action_space
+        placeholder = np.zeros(action_space.shape, dtype=action_space.dtype)
         pending = deque(specs)
         slots: list[EpisodeSpec | None] = [None] * width
         started = [0.0] * width
-        obs: dict[str, np.ndarray] = {}
+        obs: list[Any] = [None] * width
 
         def finish(b: int, info: dict[str, Any]) -> None:
             spec = slots[b]
@@ -138,22 +179,27 @@ def run_group(
                 error=info.get("error") or None,
                 wall_time=time.perf_counter() - started[b],
                 video=None,
+                max_steps=horizon,
             )
             path = video_path(run_dir, spec, config)
             if path is not None and path.exists():
                 record["video"] = str(path.relative_to(run_dir))
-            record.update(_selection_stats(policies[b].records))
+            for key in info_keys:
+                record[key] = _json_safe(info.get(key))
+            stats = getattr(agents[b], "episode_stats", None)
+            if stats is not None:
+                record.update({k: _json_safe(v) for k, v in stats().items()})
             slots[b] = None
             sink(record)
 
-        def begin(b: int, spec: EpisodeSpec) -> None:
+        def begin(b: int, spec: EpisodeSpec, info: dict[str, Any]) -> None:
             slots[b] = spec
-            policies[b].reset(seed=spec.env_seed)
             started[b] = time.perf_counter()
+            agents[b].reset(seed=spec.env_seed, info=info)
 
         def start(b: int) -> None:
             spec = pending.popleft()
-            begin(b, spec)
+            started[b] = time.perf_counter()
             seeds: list[int | None] = [None] * width
             seeds[b] = spec.env_seed
             mask = np.zeros(width, dtype=bool)
@@ -161,24 +207,26 @@ def run_group(
             path = video_path(run_dir, spec, config)
             options = {"reset_mask": mask, "video_path": str(path) if path else None}
             new_obs, infos = venv.reset(seed=seeds, options=options)
-            for key, value in new_obs.items():
-                obs[key][b] = value[b]
-            if _row(infos.get("episode_end"), infos, "episode_end", b):
-                finish(b, _info_row(infos, b))
+            obs[b] = _unbatch(venv.single_observation_space, new_obs, width)[b]
+            info = _info_row(infos, b)
+            begin(b, spec, info)
+            if info.get("episode_end"):
+                finish(b, info)
 
         # A vector env's first reset must include every slot; slots whose episode is filmed are
         # then reset again on their own (same seed, same scene) to pass the video path.
         first = [pending.popleft() for _ in range(width)]
         new_obs, infos = venv.reset(seed=[s.env_seed for s in first])
-        obs.update({key: value.copy() for key, value in new_obs.items()})
+        obs[:] = _unbatch(venv.single_observation_space, new_obs, width)
         for b, spec in enumerate(first):
             if video_path(run_dir, spec, config) is not None:
                 pending.appendleft(spec)
                 start(b)
                 continue
-            begin(b, spec)
-            if _row(infos.get("episode_end"), infos, "episode_end", b):
-                finish(b, _info_row(infos, b))
+            info = _info_row(infos, b)
+            begin(b, spec, info)
+            if info.get("episode_end"):
+                finish(b, info)
 
         while True:
             empty = [b for b in range(width) if slots[b] is None]
@@ -188,19 +236,21 @@ def run_group(
             active = [b for b in range(width) if slots[b] is not None]
             if not active:
                 break
-            actions = np.zeros((width, action_dim), dtype=np.float32)
+            actions = [placeholder] * width
             for b in list(active):
                 try:
-                    actions[b] = policies[b].act({k: v[b] for k, v in obs.items()})
-                except Exception as err:  # a policy crash ends this episode only
+                    action = np.asarray(agents[b].act(obs[b]), dtype=action_space.dtype)
+                    actions[b] = action.reshape(action_space.shape)
+                except Exception as err:  # an agent crash ends this episode only
                     finish(b, {"error": f"{type(err).__name__}: {err}"})
                     active.remove(b)
-            step_obs, _, _, _, infos = venv.step(actions)
-            for key, value in step_obs.items():
-                obs[key][active] = value[active]
+            step_obs, _, _, _, infos = venv.step(np.stack(actions))
+            rows = _unbatch(venv.single_observation_space, step_obs, width)
             for b in active:
-                if _row(infos.get("episode_end"), infos, "episode_end", b):
-                    finish(b, _info_row(infos, b))
+                obs[b] = rows[b]
+                info = _info_row(infos, b)
+                if info.get("episode_end"):
+                    finish(b, info)
     finally:
         venv.close()
 
@@ -212,6 +262,8 @@ def _row(value: Any, infos: dict[str, Any], key: str, b: int) -> Any:
     mask = infos.get(f"_{key}")
     if mask is not None and not mask[b]:
         return None
+    if isinstance(value, dict):
+        return {k: _row(v, value, k, b) for k, v in value.items() if not k.startswith("_")}
     item = value[b]
     return item.item() if isinstance(item, np.generic) else item
 
@@ -221,7 +273,7 @@ def _info_row(infos: dict[str, Any], b: int) -> dict[str, Any]:
 
 
 def group_specs(specs: Iterable[EpisodeSpec]) -> list[list[EpisodeSpec]]:
-    """Split specs into groups of one policy each, keeping the planned order."""
+    """Split specs into groups of one agent each, keeping the planned order."""
     groups: dict[tuple, list[EpisodeSpec]] = {}
     for spec in specs:
         groups.setdefault(spec.group, []).append(spec)

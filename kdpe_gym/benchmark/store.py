@@ -15,12 +15,13 @@ from pathlib import Path
 from typing import Any
 
 from kdpe_gym.benchmark.config import BenchConfig
+from kdpe_gym.errors import InputError
 
 RECORDS = "records.jsonl"
 CONFIG = "run.json"
 
 
-class RunDirectoryError(RuntimeError):
+class RunDirectoryError(InputError):
     """The run directory cannot be used as asked (exists, different config, corrupt)."""
 
 

@@ -21,14 +21,15 @@ from __future__ import annotations
 import json
 import os
 import shutil
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from kdpe_gym.datasets.experts.operators import PROFILES, operators
+from kdpe_gym.contracts.observations import OBJECT_KEY, ROBOT_STATE_KEYS, image_key
+from kdpe_gym.datasets.experts.operators import NO_PAUSE_FILTER, PROFILES, operators
 from kdpe_gym.datasets.lerobot_io import (
     LEROBOT_PARTS,
     Episode,
@@ -36,22 +37,11 @@ from kdpe_gym.datasets.lerobot_io import (
     is_complete,
     write_dataset,
 )
+from kdpe_gym.errors import InputError
+from kdpe_gym.registry import instruction_for
 
 STATE_FILE = "kdpe_collection.json"
 STAGING = ".staging"
-ROBOT_KEYS = ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
-
-TASK_INSTRUCTIONS: dict[str, str] = {
-    "Lift": "lift the cube",
-    "Can": "pick up the can and place it in its bin",
-    "Square": "fit the square nut onto the square peg",
-    "ToolHang": "insert the frame into the stand and hang the tool on it",
-    "Stack": "stack the red cube on the green cube",
-    "Coffee": "put the coffee pod into the machine and close the lid",
-    "StackThree": "stack the three cubes",
-    "ThreePieceAssembly": "assemble the three pieces",
-}
-"""The ``task`` string of each task's frames (LeRobot's language instruction)."""
 
 
 @dataclass(frozen=True)
@@ -68,6 +58,8 @@ class CollectionConfig:
     horizon: int | None = None
     max_attempts: int | None = None
     """Give up after this many attempts (default: 3 × episodes + 20)."""
+    pauses: bool = True
+    """``False``: the operators never pause (``operators(profile, pauses=False)``)."""
 
     def attempt_budget(self) -> int:
         """How many attempts may be made before the collection fails."""
@@ -77,6 +69,9 @@ class CollectionConfig:
         """A JSON-ready dictionary of these parameters."""
         payload = asdict(self)
         payload["cameras"] = list(self.cameras)
+        if self.pauses:
+            # Omitted at its default, so collections without the option keep their files.
+            del payload["pauses"]
         return payload
 
     @classmethod
@@ -85,8 +80,9 @@ class CollectionConfig:
         return cls(**{**payload, "cameras": tuple(payload.get("cameras", ()))})
 
 
-class CollectionError(RuntimeError):
-    """A collection that cannot start, resume or finish; the message says what to do."""
+class CollectionError(InputError, RuntimeError):
+    """A collection that cannot start, resume or finish; the message says what to do (the
+    command line prints it as one line)."""
 
 
 def _atomic_write_bytes(path: Path, write: Any) -> None:
@@ -110,6 +106,8 @@ def _prepare(out: Path, config: CollectionConfig, *, resume: bool, overwrite: bo
     if resume and overwrite:
         raise CollectionError("--resume and --overwrite exclude each other; pick one")
     state = out / STATE_FILE
+    if out.exists() and not out.is_dir():
+        raise CollectionError(f"--out {out} is a file; pass a folder for the dataset")
     if out.exists() and any(out.iterdir()):
         if overwrite:
             shutil.rmtree(out)
@@ -155,9 +153,9 @@ def _rollout_arrays(
     rollout: Any, operator_name: str, tier: str, seed: int, attempt: int, cameras: Sequence[str]
 ) -> dict[str, np.ndarray]:
     obs = rollout.observations
-    arrays = {key: obs[key] for key in (*ROBOT_KEYS, "object")}
+    arrays = {key: obs[key] for key in (*ROBOT_STATE_KEYS, OBJECT_KEY)}
     for camera in cameras:
-        arrays[f"{camera}_image"] = obs[f"{camera}_image"]
+        arrays[image_key(camera)] = obs[image_key(camera)]
     arrays.update(
         actions=rollout.actions,
         rewards=rollout.rewards,
@@ -178,9 +176,9 @@ def _episode_from_stage(
         done = np.zeros(length, dtype=bool)
         done[-1] = True
         return Episode(
-            task=TASK_INSTRUCTIONS.get(config.task, config.task),
-            state=np.concatenate([data[k] for k in ROBOT_KEYS], axis=1).astype(np.float32),
-            environment_state=data["object"].astype(np.float32),
+            task=instruction_for(config.task),
+            state=np.concatenate([data[k] for k in ROBOT_STATE_KEYS], axis=1).astype(np.float32),
+            environment_state=data[OBJECT_KEY].astype(np.float32),
             action=data["actions"].astype(np.float32),
             reward=data["rewards"].astype(np.float32),
             done=done,
@@ -189,8 +187,9 @@ def _episode_from_stage(
                 operator=str(data["operator"]),
                 skill_tier=str(data["tier"]),
                 seed=int(data["seed"]),
+                filters=() if config.pauses else (NO_PAUSE_FILTER,),
             ),
-            images={c: data[f"{c}_image"] for c in config.cameras} if config.images else {},
+            images={c: data[image_key(c)] for c in config.cameras} if config.images else {},
             sim_state=data["sim_states"].astype(np.float64),
         )
 
@@ -209,6 +208,16 @@ def _object_names(env: Any) -> list[str] | None:
     return names
 
 
+def _check_numbers(config: CollectionConfig) -> None:
+    """Raise :class:`CollectionError` for a count, size or seed out of range."""
+    limits = {"episodes": 1, "seed": 0, "image_size": 8, "horizon": 1, "max_attempts": 1}
+    for name, least in limits.items():
+        value = getattr(config, name)
+        if value is not None and value < least:
+            flag = "--" + name.replace("_", "-")
+            raise CollectionError(f"{flag} must be >= {least}, got {value}")
+
+
 def collect(
     config: CollectionConfig,
     out: str | Path,
@@ -216,11 +225,13 @@ def collect(
     resume: bool = False,
     overwrite: bool = False,
     progress: bool = True,
+    on_progress: Callable[[int, int], None] | None = None,
 ) -> Path:
     """Collect ``config.episodes`` successful demonstrations into a LeRobot dataset at ``out``.
 
     Refuses an existing non-empty ``out`` unless ``resume`` (continue a collection with the same
-    parameters) or ``overwrite`` (delete it first). Returns ``out``.
+    parameters) or ``overwrite`` (delete it first). ``on_progress`` is called with (accepted,
+    wanted) after every accepted demonstration. Returns ``out``.
     """
     from tqdm import tqdm
 
@@ -230,8 +241,7 @@ def collect(
 
     if config.profile not in PROFILES:
         raise CollectionError(f"unknown profile {config.profile!r}; use one of {list(PROFILES)}")
-    if config.episodes < 1:
-        raise CollectionError(f"episodes must be >= 1, got {config.episodes}")
+    _check_numbers(config)
     task = task_spec(config.task).name  # raises naming the known tasks
     script_for(task)  # raises naming the tasks that have an expert
     if config.images and not config.cameras:
@@ -239,7 +249,7 @@ def collect(
     out = Path(out)
     if _prepare(out, config, resume=resume, overwrite=overwrite):
         return out
-    team = operators(config.profile)
+    team = operators(config.profile, pauses=config.pauses)
     staged = _staged(out)
     accepted = len(staged)
     attempt = 0
@@ -278,6 +288,8 @@ def collect(
                 )
                 accepted += 1
                 bar.update(1)
+                if on_progress is not None:
+                    on_progress(accepted, config.episodes)
             attempt += 1
             bar.set_postfix(attempts=attempt, success=f"{accepted / max(attempt, 1):.0%}")
     finally:

@@ -1,7 +1,8 @@
 """``kdpe-gym`` sub-commands of the datasets package: collect, convert robomimic, export robomimic.
 
-Each handler returns an exit code; errors the user can fix (bad input, existing folders,
-unknown names) are printed as one line on stderr with exit code 2, an interruption with 130.
+Each handler returns an exit code. Errors the user can fix (bad input, existing folders,
+unknown names, corrupt files) are :class:`~kdpe_gym.errors.InputError`, printed by the CLI as
+one line on stderr with exit code 2; an interruption exits with 130.
 """
 
 from __future__ import annotations
@@ -13,12 +14,16 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from kdpe_gym.datasets.collect import CollectionConfig, CollectionError, collect
-from kdpe_gym.datasets.lerobot_io import DatasetError
+from kdpe_gym.datasets.collect import CollectionConfig, collect
 
 
 def _guarded(handler: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
-    """Run ``handler``, turning expected failures into a message and an exit code."""
+    """Run ``handler`` offline and headless, turning Ctrl-C into a message and exit code 130.
+
+    Bad input raises :class:`~kdpe_gym.errors.InputError` (dataset, collection and HDF5 errors
+    are ones), which :func:`kdpe_gym.cli.main` prints as one line with exit code 2; anything
+    else is a bug and keeps its traceback.
+    """
 
     def run(args: argparse.Namespace) -> int:
         os.environ.setdefault("HF_HUB_OFFLINE", "1")
@@ -32,17 +37,6 @@ def _guarded(handler: Callable[[argparse.Namespace], int]) -> Callable[[argparse
                 file=sys.stderr,
             )
             return 130
-        except (
-            CollectionError,
-            DatasetError,
-            FileExistsError,
-            FileNotFoundError,
-            ValueError,
-            KeyError,
-        ) as exc:
-            message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-            print(f"kdpe-gym {args.command}: error: {message}", file=sys.stderr)
-            return 2
 
     return run
 
@@ -58,6 +52,7 @@ def _collect(args: argparse.Namespace) -> int:
         image_size=args.image_size,
         horizon=args.horizon,
         max_attempts=args.max_attempts,
+        pauses=not args.no_pauses,
     )
     out = collect(
         config, args.out, resume=args.resume, overwrite=args.overwrite, progress=not args.quiet
@@ -111,6 +106,12 @@ def register(subparsers: Any) -> None:
         type=int,
         help="give up after this many attempts (default: 3 x episodes + 20; raise it for an "
         "expert with a low success rate, e.g. ToolHang mh)",
+    )
+    p.add_argument(
+        "--no-pauses",
+        action="store_true",
+        help="operators keep their speed, jitter, detours and missed grasps but never pause; "
+        "episodes get the filter key 'nopause'",
     )
     group = p.add_mutually_exclusive_group()
     group.add_argument("--resume", action="store_true", help="continue an interrupted run")

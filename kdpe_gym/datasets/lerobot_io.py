@@ -27,17 +27,22 @@ from typing import Any
 
 import numpy as np
 
-FPS = 20
-"""Control rate of every robosuite task here, and so the frame rate of every dataset."""
+from kdpe_gym.contracts.control import CONTROL_FREQUENCY_HZ
+from kdpe_gym.contracts.features import (
+    ACTION,
+    DELTA_ACTION,
+    DONE,
+    OBS_ENV_STATE,
+    OBS_STATE,
+    REWARD,
+    SIM_STATE,
+    image_feature,
+)
+from kdpe_gym.errors import InputError
 
-STATE_KEY = "observation.state"
-ENV_STATE_KEY = "observation.environment_state"
-ACTION_KEY = "action"
-REWARD_KEY = "next.reward"
-DONE_KEY = "next.done"
-SIM_STATE_KEY = "sim_state"
-DELTA_ACTION_KEY = "action.delta"
-IMAGE_PREFIX = "observation.images."
+FPS = CONTROL_FREQUENCY_HZ
+"""Frame rate of every dataset: the envs' control rate."""
+
 MARKER_PATH = Path("meta") / "kdpe_gym.json"
 MARKER_FORMAT = 1
 
@@ -124,8 +129,14 @@ class Episode:
         return int(self.action.shape[0])
 
 
-class DatasetError(ValueError):
-    """A dataset or episode that does not have the expected layout."""
+class DatasetError(InputError):
+    """A dataset, file or episode that does not have the expected layout (bad input: the
+    command line prints it as one line)."""
+
+
+class OutputExistsError(InputError, FileExistsError):
+    """The output folder or file already holds data; the message names the flag that replaces
+    or continues it."""
 
 
 @dataclass(frozen=True)
@@ -162,30 +173,30 @@ class DatasetSchema:
                 "dimensions; pass one name per dimension or none"
             )
         feats: dict[str, dict[str, Any]] = {
-            STATE_KEY: {"dtype": "float32", "shape": (len(STATE_NAMES),), "names": STATE_NAMES},
-            ENV_STATE_KEY: {
+            OBS_STATE: {"dtype": "float32", "shape": (len(STATE_NAMES),), "names": STATE_NAMES},
+            OBS_ENV_STATE: {
                 "dtype": "float32",
                 "shape": (self.env_state_dim,),
                 "names": list(env_names),
             },
-            ACTION_KEY: {"dtype": "float32", "shape": (len(ACTION_NAMES),), "names": ACTION_NAMES},
-            REWARD_KEY: {"dtype": "float32", "shape": (1,), "names": None},
-            DONE_KEY: {"dtype": "bool", "shape": (1,), "names": None},
+            ACTION: {"dtype": "float32", "shape": (len(ACTION_NAMES),), "names": ACTION_NAMES},
+            REWARD: {"dtype": "float32", "shape": (1,), "names": None},
+            DONE: {"dtype": "bool", "shape": (1,), "names": None},
         }
         for name, (h, w) in self.cameras:
-            feats[IMAGE_PREFIX + name] = {
+            feats[image_feature(name)] = {
                 "dtype": "video",
                 "shape": (h, w, 3),
                 "names": ["height", "width", "channels"],
             }
         if self.sim_state_dim is not None:
-            feats[SIM_STATE_KEY] = {
+            feats[SIM_STATE] = {
                 "dtype": "float64",
                 "shape": (self.sim_state_dim,),
                 "names": None,
             }
         if self.has_delta_action:
-            feats[DELTA_ACTION_KEY] = {
+            feats[DELTA_ACTION] = {
                 "dtype": "float64",
                 "shape": (len(DELTA_ACTION_NAMES),),
                 "names": DELTA_ACTION_NAMES,
@@ -252,18 +263,18 @@ def _frames(episode: Episode, schema: DatasetSchema) -> Iterable[dict[str, Any]]
     for t in range(len(episode)):
         frame: dict[str, Any] = {
             "task": episode.task,
-            STATE_KEY: state[t],
-            ENV_STATE_KEY: env_state[t],
-            ACTION_KEY: action[t],
-            REWARD_KEY: reward[t : t + 1],
-            DONE_KEY: done[t : t + 1],
+            OBS_STATE: state[t],
+            OBS_ENV_STATE: env_state[t],
+            ACTION: action[t],
+            REWARD: reward[t : t + 1],
+            DONE: done[t : t + 1],
         }
         for name, img in episode.images.items():
-            frame[IMAGE_PREFIX + name] = img[t]
+            frame[image_feature(name)] = img[t]
         if schema.sim_state_dim is not None and sim is not None:
-            frame[SIM_STATE_KEY] = sim[t]
+            frame[SIM_STATE] = sim[t]
         if schema.has_delta_action and delta is not None:
-            frame[DELTA_ACTION_KEY] = delta[t]
+            frame[DELTA_ACTION] = delta[t]
         yield frame
 
 
@@ -342,7 +353,7 @@ def write_dataset(
     root = Path(root)
     existing = [p for p in LEROBOT_PARTS if (root / p).exists()]
     if existing:
-        raise FileExistsError(
+        raise OutputExistsError(
             f"{root} already holds dataset folders {existing}; choose another output folder or "
             "delete it (the collect command's --overwrite does this)"
         )
@@ -410,6 +421,11 @@ def read_marker(root: str | Path) -> dict[str, Any]:
     """The completion marker of the dataset at ``root``; raises if it is missing or incomplete."""
     root = Path(root)
     path = root / MARKER_PATH
+    if not root.is_dir():
+        raise DatasetError(
+            f"dataset folder {root} does not exist; pass the folder written by `kdpe-gym "
+            "collect` or `kdpe-gym convert robomimic`"
+        )
     if not path.is_file():
         raise DatasetError(
             f"{root} is not a complete kdpe-gym dataset (no {MARKER_PATH}); if a collection was "
@@ -500,10 +516,10 @@ def action_chunk_timestamps(
     if horizon < 1 or n_obs_steps < 1:
         raise ValueError(f"horizon ({horizon}) and n_obs_steps ({n_obs_steps}) must be >= 1")
     obs = [(i - n_obs_steps + 1) / fps for i in range(n_obs_steps)]
-    stamps = {STATE_KEY: obs, ENV_STATE_KEY: obs}
+    stamps = {OBS_STATE: obs, OBS_ENV_STATE: obs}
     for key in image_keys:
         stamps[key] = obs
-    stamps[ACTION_KEY] = [(i - n_obs_steps + 1) / fps for i in range(horizon)]
+    stamps[ACTION] = [(i - n_obs_steps + 1) / fps for i in range(horizon)]
     return stamps
 
 
@@ -559,7 +575,7 @@ def load_episodes(root: str | Path) -> list[Episode]:
         columns = set(part.column_names)
         images = {}
         for cam in cams:
-            frames = [dataset[i][IMAGE_PREFIX + cam] for i in range(start, stop)]
+            frames = [dataset[i][image_feature(cam)] for i in range(start, stop)]
             images[cam] = np.stack([np.asarray(f).transpose(1, 2, 0) for f in frames])
         info = EpisodeInfo(
             profile=str(row["profile"]),
@@ -571,19 +587,19 @@ def load_episodes(root: str | Path) -> list[Episode]:
         result.append(
             Episode(
                 task=str(row["tasks"][0]),
-                state=_column(part, STATE_KEY, np.float32),
-                environment_state=_column(part, ENV_STATE_KEY, np.float32),
-                action=_column(part, ACTION_KEY, np.float32),
-                reward=_column(part, REWARD_KEY, np.float32).reshape(-1),
-                done=_column(part, DONE_KEY, np.bool_).reshape(-1),
+                state=_column(part, OBS_STATE, np.float32),
+                environment_state=_column(part, OBS_ENV_STATE, np.float32),
+                action=_column(part, ACTION, np.float32),
+                reward=_column(part, REWARD, np.float32).reshape(-1),
+                done=_column(part, DONE, np.bool_).reshape(-1),
                 info=info,
                 images=images,
                 sim_state=(
-                    _column(part, SIM_STATE_KEY, np.float64) if SIM_STATE_KEY in columns else None
+                    _column(part, SIM_STATE, np.float64) if SIM_STATE in columns else None
                 ),
                 delta_action=(
-                    _column(part, DELTA_ACTION_KEY, np.float64)
-                    if DELTA_ACTION_KEY in columns
+                    _column(part, DELTA_ACTION, np.float64)
+                    if DELTA_ACTION in columns
                     else None
                 ),
             )

@@ -36,15 +36,28 @@ import os
 import re
 import shutil
 from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from kdpe_gym.contracts.actions import ABSOLUTE_ACTION_LAYOUT, OSC_ACTION_LAYOUT, arm_slices
+from kdpe_gym.contracts.control import CONTROL_FREQUENCY_HZ
+from kdpe_gym.contracts.observations import (
+    OBJECT_KEY,
+    ROBOT_STATE_KEYS,
+    camera_of,
+    image_key,
+    split_robot_state,
+)
+from kdpe_gym.envs.controllers import robot_controller_config
+from kdpe_gym.errors import MissingInputError
 from kdpe_gym.datasets.lerobot_io import (
     LEROBOT_PARTS,
     DatasetError,
+    OutputExistsError,
     Episode,
     EpisodeInfo,
     load_episodes,
@@ -58,10 +71,9 @@ from kdpe_gym.geometry.rotations import (
     rotation_6d_to_matrix,
 )
 
-ROBOT_OBS_KEYS: tuple[str, ...] = ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
-OBJECT_KEY = "object"
-IMAGE_SUFFIX = "_image"
 TIER_MASKS: tuple[str, ...] = ("better", "okay", "worse")
+_ABS_POS, _ABS_ROT, _ABS_GRIP = arm_slices(ABSOLUTE_ACTION_LAYOUT.arms[0])
+_OSC_POS, _OSC_ROT, _OSC_GRIP = arm_slices(OSC_ACTION_LAYOUT.arms[0])
 _DEMO = re.compile(r"^demo_(\d+)$")
 
 
@@ -178,7 +190,7 @@ class AbsoluteActionReplayer:
         robot = self.env.robots[0]
         arm = robot.part_controllers["right"]
         arm.set_goal_update_mode("achieved")
-        out = np.empty((len(actions), 10), dtype=np.float64)
+        out = np.empty((len(actions), ABSOLUTE_ACTION_LAYOUT.dim), dtype=np.float64)
         for t, (state, action) in enumerate(zip(states, actions, strict=True)):
             sim.set_state_from_flattened(state)
             sim.forward()
@@ -186,14 +198,14 @@ class AbsoluteActionReplayer:
             arm.update(force=True)
             arm.goal_pos = None
             arm.goal_ori = None
-            arm.set_goal(np.asarray(action[:6], dtype=np.float64))
+            arm.set_goal(np.asarray(action[_OSC_POS.start : _OSC_ROT.stop], dtype=np.float64))
             pos, ori = np.array(arm.goal_pos), np.array(arm.goal_ori)
             if self.spec.ref_frame == "base":
                 pos = arm.origin_pos + arm.origin_ori @ pos
                 ori = arm.origin_ori @ ori
-            out[t, :3] = pos
-            out[t, 3:9] = matrix_to_rotation_6d(ori)
-            out[t, 9] = action[6]
+            out[t, _ABS_POS] = pos
+            out[t, _ABS_ROT] = matrix_to_rotation_6d(ori)
+            out[t, _ABS_GRIP] = action[_OSC_GRIP]
         return out
 
     def close(self) -> None:
@@ -203,14 +215,16 @@ class AbsoluteActionReplayer:
 
 def absolute_7d_to_10d(actions: np.ndarray) -> np.ndarray:
     """[pos, rotvec, gripper] (T, 7) -> [pos, rot6d, gripper] (T, 10)."""
-    rot = axis_angle_to_matrix(np.asarray(actions[:, 3:6], dtype=np.float64))
-    return np.concatenate([actions[:, :3], matrix_to_rotation_6d(rot), actions[:, 6:7]], axis=1)
+    rot = axis_angle_to_matrix(np.asarray(actions[:, _OSC_ROT], dtype=np.float64))
+    parts = [actions[:, _OSC_POS], matrix_to_rotation_6d(rot), actions[:, _OSC_GRIP]]
+    return np.concatenate(parts, axis=1)
 
 
 def absolute_10d_to_7d(actions: np.ndarray) -> np.ndarray:
     """[pos, rot6d, gripper] (T, 10) -> [pos, rotvec, gripper] (T, 7)."""
-    rot = rotation_6d_to_matrix(np.asarray(actions[:, 3:9], dtype=np.float64))
-    return np.concatenate([actions[:, :3], matrix_to_axis_angle(rot), actions[:, 9:10]], axis=1)
+    rot = rotation_6d_to_matrix(np.asarray(actions[:, _ABS_ROT], dtype=np.float64))
+    parts = [actions[:, _ABS_POS], matrix_to_axis_angle(rot), actions[:, _ABS_GRIP]]
+    return np.concatenate(parts, axis=1)
 
 
 # ---------------------------------------------------------------------------- reading
@@ -221,11 +235,31 @@ def _demo_names(data: Any) -> list[str]:
     return sorted(names, key=lambda n: int(_DEMO.match(n).group(1)))  # type: ignore[union-attr]
 
 
-def read_env_args(path: str | Path) -> dict[str, Any]:
-    """The ``env_args`` of a robomimic file (raises when the file lacks them)."""
+@contextmanager
+def open_hdf5(path: Path) -> Iterator[Any]:
+    """``h5py.File(path, "r")``, with a missing or unreadable file reported as bad input.
+
+    h5py answers a file that is not HDF5 (truncated, corrupt, another format) with a bare
+    ``OSError``; this names the file and what to do instead.
+    """
     import h5py
 
-    with h5py.File(path, "r") as f:
+    if not path.is_file():
+        raise MissingInputError(f"{path} does not exist; pass a robomimic HDF5 file")
+    try:
+        handle = h5py.File(path, "r")
+    except OSError as exc:
+        raise DatasetError(
+            f"{path} is not a readable HDF5 file ({exc}); the file is corrupt, truncated or of "
+            "another format - pass a robomimic .hdf5 file"
+        ) from None
+    with handle as f:
+        yield f
+
+
+def read_env_args(path: str | Path) -> dict[str, Any]:
+    """The ``env_args`` of a robomimic file (raises when the file lacks them)."""
+    with open_hdf5(Path(path)) as f:
         return _env_args(f, Path(path))
 
 
@@ -248,15 +282,15 @@ def _masks(f: Any) -> dict[str, set[str]]:
 
 
 def _check_demo(path: Path, name: str, demo: Any) -> None:
-    required = ["actions", "states", *[f"obs/{k}" for k in (*ROBOT_OBS_KEYS, OBJECT_KEY)]]
+    required = ["actions", "states", *[f"obs/{k}" for k in (*ROBOT_STATE_KEYS, OBJECT_KEY)]]
     missing = [k for k in required if k not in demo]
     if missing:
         raise DatasetError(
             f"{path}: data/{name} lacks {missing}; robomimic low-dim keys "
-            f"{[*ROBOT_OBS_KEYS, OBJECT_KEY]}, 'actions' and 'states' are required"
+            f"{[*ROBOT_STATE_KEYS, OBJECT_KEY]}, 'actions' and 'states' are required"
         )
     actions = demo["actions"]
-    if actions.ndim != 2 or actions.shape[1] != 7:
+    if actions.ndim != 2 or actions.shape[1] != OSC_ACTION_LAYOUT.dim:
         raise DatasetError(
             f"{path}: data/{name}/actions has shape {actions.shape}; a single-arm OSC_POSE "
             "action is 7-D (dpos, drotvec, gripper)"
@@ -286,12 +320,11 @@ def _task_name(env_name: str) -> str:
 def _robomimic_episodes(
     path: Path, filters: Sequence[str] | None, profile: str, progress: bool
 ) -> Iterator[Episode]:
-    import h5py
     from tqdm import tqdm
 
-    from kdpe_gym.datasets.collect import TASK_INSTRUCTIONS
+    from kdpe_gym.registry import instruction_for
 
-    with h5py.File(path, "r") as f:
+    with open_hdf5(path) as f:
         env_args = _env_args(f, path)
         spec = controller_spec(env_args)
         masks = _masks(f)
@@ -308,8 +341,8 @@ def _robomimic_episodes(
         for name in names:
             _check_demo(path, name, f["data"][name])
         replayer = None
-        task = TASK_INSTRUCTIONS.get(
-            _task_name(env_args.get("env_name", "")), str(env_args.get("env_name", ""))
+        task = instruction_for(
+            _task_name(env_args.get("env_name", "")) or str(env_args.get("env_name", ""))
         )
         try:
             for name in tqdm(names, desc="convert", unit="demo", disable=not progress):
@@ -331,7 +364,7 @@ def _robomimic_episodes(
                 t = actions.shape[0]
                 yield Episode(
                     task=task,
-                    state=np.concatenate([obs[k][()] for k in ROBOT_OBS_KEYS], axis=1),
+                    state=np.concatenate([obs[k][()] for k in ROBOT_STATE_KEYS], axis=1),
                     environment_state=np.asarray(obs[OBJECT_KEY][()]),
                     action=absolute.astype(np.float32),
                     reward=np.asarray(demo["rewards"][()] if "rewards" in demo else np.zeros(t)),
@@ -348,9 +381,9 @@ def _robomimic_episodes(
                         filters=tuple(member),
                     ),
                     images={
-                        k[: -len(IMAGE_SUFFIX)]: np.asarray(obs[k][()], dtype=np.uint8)
+                        camera_of(k): np.asarray(obs[k][()], dtype=np.uint8)
                         for k in obs
-                        if k.endswith(IMAGE_SUFFIX)
+                        if camera_of(k) is not None
                     },
                     sim_state=states,
                     delta_action=actions if spec.delta else None,
@@ -375,18 +408,17 @@ def convert_robomimic(
     ``filters`` keeps only demos in every named mask. The whole file is checked before anything
     is written; on any error no dataset is left at ``out``.
     """
-    import h5py
-
     path, out = Path(path), Path(out)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} does not exist")
-    if out.exists() and any(out.iterdir()):
-        if not overwrite:
-            raise FileExistsError(f"{out} exists and is not empty; pass --overwrite to replace")
-        shutil.rmtree(out)
-    with h5py.File(path, "r") as f:
+    # A missing, corrupt or foreign input fails here, before --overwrite deletes anything.
+    with open_hdf5(path) as f:
         env_args = _env_args(f, path)
         masks = _masks(f)
+    if out.exists() and not out.is_dir():
+        raise OutputExistsError(f"--out {out} is a file; pass a folder for the dataset")
+    if out.exists() and any(out.iterdir()):
+        if not overwrite:
+            raise OutputExistsError(f"{out} exists and is not empty; pass --overwrite to replace")
+        shutil.rmtree(out)
     if profile is None:
         profile = "mh" if any(m in masks for m in TIER_MASKS) else "ph"
     spec = controller_spec(env_args)
@@ -415,15 +447,10 @@ def convert_robomimic(
 
 def absolute_env_args(task: str) -> dict[str, Any]:
     """robomimic ``env_args`` for the ``kdpe_gym`` abs_rot6d controller (robosuite 1.5)."""
-    from robosuite.controllers import load_composite_controller_config
-
     from kdpe_gym.registry import task_spec
 
     spec = task_spec(task)
-    controller = load_composite_controller_config(controller="BASIC", robot=spec.robot)
-    arm = controller["body_parts"]["right"]
-    arm["input_type"] = "absolute"
-    arm["input_ref_frame"] = "world"
+    controller = robot_controller_config(spec.robot, "absolute")
     return {
         "env_name": spec.robosuite_env,
         "env_version": "1.5.1",
@@ -431,7 +458,7 @@ def absolute_env_args(task: str) -> dict[str, Any]:
         "env_kwargs": {
             "robots": [spec.robot],
             "controller_configs": controller,
-            "control_freq": 20,
+            "control_freq": CONTROL_FREQUENCY_HZ,
             "reward_shaping": False,
             "use_object_obs": True,
             "ignore_done": True,
@@ -463,14 +490,9 @@ def write_robomimic(
             for i, ep in enumerate(episodes):
                 name = f"demo_{i}"
                 g = data.create_group(name)
-                obs = {
-                    "robot0_eef_pos": ep.state[:, 0:3],
-                    "robot0_eef_quat": ep.state[:, 3:7],
-                    "robot0_gripper_qpos": ep.state[:, 7:9],
-                    OBJECT_KEY: ep.environment_state,
-                }
+                obs = {**split_robot_state(ep.state), OBJECT_KEY: ep.environment_state}
                 for cam, frames in ep.images.items():
-                    obs[cam + IMAGE_SUFFIX] = frames
+                    obs[image_key(cam)] = frames
                 og, ng = g.create_group("obs"), g.create_group("next_obs")
                 for key, values in obs.items():
                     og.create_dataset(key, data=values)
@@ -513,7 +535,7 @@ def export_robomimic(root: str | Path, out: str | Path, *, overwrite: bool = Fal
     """
     out = Path(out)
     if out.exists() and not overwrite:
-        raise FileExistsError(f"{out} exists; pass --overwrite to replace it")
+        raise OutputExistsError(f"{out} exists; pass --overwrite to replace it")
     marker = read_marker(root)
     if "env_args" in marker:
         env_args = marker["env_args"]

@@ -47,9 +47,20 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from kdpe_gym.contracts.actions import ABSOLUTE_ACTION_LAYOUT, OSC_ACTION_LAYOUT, arm_slices
+from kdpe_gym.contracts.control import CONTROL_FREQUENCY_HZ
+from kdpe_gym.contracts.observations import (
+    EEF_QUAT_KEY,
+    OBJECT_KEY,
+    ROBOT_STATE_KEYS,
+    ROBOT_STATE_SIZES,
+    image_key,
+)
+from kdpe_gym.envs.controllers import robot_controller_config
 from kdpe_gym.envs.global_rng import scoped_global_seed
 from kdpe_gym.envs.perturbation import ColorShift
 from kdpe_gym.envs.rendering import RenderSettings, ensure_offscreen_rendering_possible
+from kdpe_gym.errors import InputError
 from kdpe_gym.geometry.rotations import (
     canonicalize_quaternion,
     matrix_to_quaternion,
@@ -62,8 +73,7 @@ from kdpe_gym.registry import TaskSpec, task_spec
 ObsMode = Literal["low_dim", "image", "both"]
 ActionMode = Literal["abs_rot6d", "delta"]
 
-ROBOT_KEYS = ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
-CONTROL_FREQ = 20
+_POSITION, _ROTATION, _GRIPPER = arm_slices(ABSOLUTE_ACTION_LAYOUT.arms[0])
 # The end-effector quaternion is kept on the hemisphere of a top-down gripper (a half-turn about
 # x, xyzw (1, 0, 0, 0)). Its w is ≈ 0 there, so the plain w >= 0 rule would flip its sign
 # back and forth during every top-down grasp.
@@ -95,7 +105,7 @@ class RobosuiteTaskEnv(gym.Env):
         render_camera: camera of ``render()`` frames (default: the task's).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_FREQ}  # noqa: RUF012
+    metadata = {"render_modes": ["rgb_array"], "render_fps": CONTROL_FREQUENCY_HZ}  # noqa: RUF012
 
     def __init__(
         self,
@@ -160,13 +170,10 @@ class RobosuiteTaskEnv(gym.Env):
         if self.task.module is not None:
             importlib.import_module(self.task.module)
         import robosuite
-        from robosuite.controllers import load_composite_controller_config
 
-        controller = load_composite_controller_config(controller="BASIC", robot=self.task.robot)
-        if self.action_mode == "abs_rot6d":
-            arm = controller["body_parts"]["right"]
-            arm["input_type"] = "absolute"
-            arm["input_ref_frame"] = "world"
+        controller = robot_controller_config(
+            self.task.robot, "absolute" if self.action_mode == "abs_rot6d" else "delta"
+        )
         height, width = self.image_size
         offscreen = self._use_images or self.render_mode == "rgb_array"
         if offscreen:
@@ -179,7 +186,7 @@ class RobosuiteTaskEnv(gym.Env):
             "use_camera_obs": self._use_images,
             "use_object_obs": True,
             "reward_shaping": False,
-            "control_freq": CONTROL_FREQ,
+            "control_freq": CONTROL_FREQUENCY_HZ,
             "horizon": _NEVER,
             "ignore_done": True,
             "hard_reset": True,
@@ -194,7 +201,16 @@ class RobosuiteTaskEnv(gym.Env):
         kwargs.update(dict(self.task.env_kwargs))
         # Construction runs robosuite's randomisation once; keep it off the caller's streams.
         with scoped_global_seed(_CONSTRUCTION_SEED):
-            env = robosuite.make(self.task.robosuite_env, **kwargs)
+            try:
+                env = robosuite.make(self.task.robosuite_env, **kwargs)
+            except ValueError as exc:
+                unknown = [c for c in self.cameras if image_key(c) in str(exc)]
+                if not (self._use_images and unknown):
+                    raise
+                raise InputError(
+                    f"task {self.task.name} has no camera {unknown[0]!r} (robosuite: {exc}); "
+                    f"its default cameras are {list(self.task.cameras)}"
+                ) from exc
         env.set_xml_processor(self._edit_xml)
         reset_internal = env._reset_internal
 
@@ -226,25 +242,31 @@ class RobosuiteTaskEnv(gym.Env):
 
     def _build_observation_space(self, raw: dict[str, Any]) -> spaces.Dict:
         low_dim = {
-            "robot0_eef_pos": spaces.Box(-np.inf, np.inf, (3,), np.float32),
-            "robot0_eef_quat": spaces.Box(-1.0, 1.0, (4,), np.float32),
-            "robot0_gripper_qpos": spaces.Box(-np.inf, np.inf, (2,), np.float32),
+            key: spaces.Box(
+                -1.0 if key == EEF_QUAT_KEY else -np.inf,
+                1.0 if key == EEF_QUAT_KEY else np.inf,
+                (size,),
+                np.float32,
+            )
+            for key, size in ROBOT_STATE_SIZES.items()
         }
         if self._use_object:
             size = sum(np.atleast_1d(raw[key]).size for key in self._object_keys)
-            low_dim["object"] = spaces.Box(-np.inf, np.inf, (size,), np.float32)
+            low_dim[OBJECT_KEY] = spaces.Box(-np.inf, np.inf, (size,), np.float32)
         images = {
-            f"{camera}_image": spaces.Box(0, 255, (*self.image_size, 3), np.uint8)
+            image_key(camera): spaces.Box(0, 255, (*self.image_size, 3), np.uint8)
             for camera in (self.cameras if self._use_images else ())
         }
         return spaces.Dict({**low_dim, **images})
 
     def _build_action_space(self) -> spaces.Box:
         if self.action_mode == "delta":
-            return spaces.Box(-1.0, 1.0, (7,), np.float32)
-        low = np.concatenate([self._workspace_low, -np.ones(6), [-1.0]]).astype(np.float32)
-        high = np.concatenate([self._workspace_high, np.ones(6), [1.0]]).astype(np.float32)
-        return spaces.Box(low, high, dtype=np.float32)
+            return spaces.Box(-1.0, 1.0, (OSC_ACTION_LAYOUT.dim,), np.float32)
+        low = -np.ones(ABSOLUTE_ACTION_LAYOUT.dim)
+        high = np.ones(ABSOLUTE_ACTION_LAYOUT.dim)
+        low[_POSITION] = self._workspace_low
+        high[_POSITION] = self._workspace_high
+        return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
     # ------------------------------------------------------------------ gymnasium API
 
@@ -330,10 +352,10 @@ class RobosuiteTaskEnv(gym.Env):
             raise ValueError(f"action contains NaN or inf at indices {bad}; send finite values")
         if self.action_mode == "delta":
             return np.clip(values, -1.0, 1.0)
-        position = np.clip(values[:3], self._workspace_low, self._workspace_high)
-        rotation = rotation_6d_to_matrix(values[3:9])
+        position = np.clip(values[_POSITION], self._workspace_low, self._workspace_high)
+        rotation = rotation_6d_to_matrix(values[_ROTATION])
         rotvec = self._rotation_vector(rotation)
-        gripper = np.clip(values[9:10], -1.0, 1.0)
+        gripper = np.clip(values[_GRIPPER], -1.0, 1.0)
         return np.concatenate([position, rotvec, gripper])
 
     @staticmethod
@@ -352,8 +374,8 @@ class RobosuiteTaskEnv(gym.Env):
 
     def _observation(self, raw: dict[str, Any]) -> dict[str, np.ndarray]:
         canonical: dict[str, np.ndarray] = {
-            "robot0_eef_quat": canonicalize_quaternion(
-                np.asarray(raw["robot0_eef_quat"]), reference=EEF_QUAT_REFERENCE
+            EEF_QUAT_KEY: canonicalize_quaternion(
+                np.asarray(raw[EEF_QUAT_KEY]), reference=EEF_QUAT_REFERENCE
             )
         }
         if self._use_object:
@@ -362,16 +384,15 @@ class RobosuiteTaskEnv(gym.Env):
                 stacked = canonicalize_quaternion(np.stack([raw[k] for k in quat_keys]))
                 canonical.update(zip(quat_keys, stacked, strict=True))
         obs: dict[str, np.ndarray] = {
-            "robot0_eef_pos": np.asarray(raw["robot0_eef_pos"], dtype=np.float32),
-            "robot0_eef_quat": canonical["robot0_eef_quat"].astype(np.float32),
-            "robot0_gripper_qpos": np.asarray(raw["robot0_gripper_qpos"], dtype=np.float32),
+            key: np.asarray(canonical.get(key, raw[key]), dtype=np.float32)
+            for key in ROBOT_STATE_KEYS
         }
         if self._use_object:
             parts = [np.atleast_1d(canonical.get(key, raw[key])) for key in self._object_keys]
-            obs["object"] = np.concatenate(parts).astype(np.float32)
+            obs[OBJECT_KEY] = np.concatenate(parts).astype(np.float32)
         if self._use_images:
             for camera in self.cameras:
-                obs[f"{camera}_image"] = self._upright(raw[f"{camera}_image"])
+                obs[image_key(camera)] = self._upright(raw[image_key(camera)])
         return obs
 
     @staticmethod
@@ -409,8 +430,11 @@ class RobosuiteTaskEnv(gym.Env):
     def hold_action(self, gripper: float = -1.0) -> np.ndarray:
         """The ``abs_rot6d`` action that commands the current grip-site pose (float32, (10,))."""
         position, rotation = self.eef_pose()
-        rot6d = matrix_to_rotation_6d(rotation)
-        return np.concatenate([position, rot6d, [gripper]]).astype(np.float32)
+        action = np.empty(ABSOLUTE_ACTION_LAYOUT.dim, dtype=np.float32)
+        action[_POSITION] = position
+        action[_ROTATION] = matrix_to_rotation_6d(rotation)
+        action[_GRIPPER] = gripper
+        return action
 
     def object_poses(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Privileged world poses of the task objects: name -> (position (3,), rotation (3, 3))."""

@@ -1,13 +1,20 @@
-"""KDPE's selection core: action layouts, the manifold-aware kernel, and the four selectors.
+"""KDPE's selection core: action layouts, the manifold-aware kernel, the selectors (the
+thesis' four and a direction-only KDPE) and the displacement diagnostic of a choice.
 
 Selectors know nothing about environments or models: they take a population of sampled
 trajectories (numpy or torch, any device) and return which one to execute and why.
 """
 
+from kdpe_gym.selection.diagnostics import (
+    DisplacementDiagnostic,
+    displacement_diagnostic,
+    member_displacements,
+)
 from kdpe_gym.selection.kernel import Bandwidths, density, log_density, log_kernel
 from kdpe_gym.selection.layout import ActionLayout, ArmLayout, RotationRepr
 from kdpe_gym.selection.selectors import (
     SELECTORS,
+    DirectionKDPESelector,
     KDPEOODSelector,
     KDPESelector,
     Selection,
@@ -23,6 +30,8 @@ __all__ = [
     "ActionLayout",
     "ArmLayout",
     "Bandwidths",
+    "DirectionKDPESelector",
+    "DisplacementDiagnostic",
     "KDPEOODSelector",
     "KDPESelector",
     "RotationRepr",
@@ -31,8 +40,10 @@ __all__ = [
     "TrKDPESelector",
     "UniformSelector",
     "density",
+    "displacement_diagnostic",
     "log_density",
     "log_kernel",
     "make_selector",
+    "member_displacements",
     "trajectory_log_density",
 ]

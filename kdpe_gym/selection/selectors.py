@@ -9,6 +9,9 @@ the last action the robot will execute (thesis ch. 8).
 - :class:`KDPESelector` — the highest KDE density of the last action (thesis eq. 8.6).
 - :class:`KDPEOODSelector` — the lowest density of the same scores (the outlier ablation).
 - :class:`TrKDPESelector` — the highest Markov trajectory log-density (eq. 8.7–8.10).
+- :class:`DirectionKDPESelector` — beyond the thesis: KDPE with every member's motion rescaled
+  to the population's median length, so the density no longer favours members that barely
+  move (issue 13).
 """
 
 from __future__ import annotations
@@ -189,6 +192,50 @@ class TrKDPESelector(_KernelSelector):
         return _finish(scores.argmax(-1), scores, back, batched, self.name)
 
 
+class DirectionKDPESelector(_KernelSelector):
+    """KDPE over the direction of each member's motion, not over how far it goes.
+
+    On mixed-quality data the last actions of slow or pausing members pile up near the current
+    pose, and the last actions of members heading in slightly different directions average
+    towards it too, so the highest density sits on members that move less than typical
+    (issue 13 measured KDPE's picks at mean normalised displacement rank ≈ 0.26 on Lift mh,
+    against 0.5 for a uniform pick). This selector removes the length of the motion from the
+    density: for member i with executed positions p_{i,1..T},
+
+        Δ_i = p_{i,T} − p_{i,1},   m̄ = median_j ‖Δ_j‖,   q_i = m̄ · Δ_i / ‖Δ_i‖
+
+    (q_i = 0 when Δ_i = 0), and it scores ρ over (q_i, R_{i,T}, g_{i,T}) with KDPE's kernel and
+    bandwidths: every member is placed at the same distance from its start, so members are
+    compared on where they head, how they turn and what the gripper does. Several arms are
+    treated arm by arm. With T = 1 every Δ_i is 0 and the selector scores rotations and
+    gripper only. The argmax is taken as in :class:`KDPESelector`.
+    """
+
+    name = "kdpe-dir"
+
+    def select(self, population: ArrayLike, generator: Generator = None) -> Selection:
+        """Score every member by ρ of its length-normalised motion; ``generator`` is unused."""
+        t, back, batched = _as_population(population, self.layout, 2)
+        support = direction_support(t, self.layout)
+        log_rho = log_density_tensor(support, self.layout, self.bandwidths)
+        return _finish(log_rho.argmax(-1), torch.exp(log_rho), back, batched, self.name)
+
+
+def direction_support(population: torch.Tensor, layout: ActionLayout) -> torch.Tensor:
+    """The last actions of a validated (B, N, T, D) population with each arm's position
+    replaced by its motion direction scaled to the population's median motion length, q_i of
+    :class:`DirectionKDPESelector` → (B, N, D)."""
+    support = population[:, :, -1, :].clone()
+    for arm in layout.arms:
+        pos = slice(arm.position, arm.position + 3)
+        motion = population[:, :, -1, pos] - population[:, :, 0, pos]  # (B, N, 3)
+        length = torch.linalg.vector_norm(motion, dim=-1, keepdim=True)
+        typical = torch.quantile(length, 0.5, dim=1, keepdim=True)  # (B, 1, 1), as np.median
+        unit = torch.where(length > 0, motion / length.clamp_min(1e-300), torch.zeros_like(motion))
+        support[:, :, pos] = typical * unit
+    return support
+
+
 def trajectory_log_density(
     population: torch.Tensor, layout: ActionLayout, bandwidths: Bandwidths
 ) -> torch.Tensor:
@@ -214,6 +261,7 @@ SELECTORS: dict[str, type[Selector]] = {
     "kdpe": KDPESelector,
     "kdpe-ood": KDPEOODSelector,
     "tr-kdpe": TrKDPESelector,
+    "kdpe-dir": DirectionKDPESelector,
 }
 
 
@@ -223,7 +271,8 @@ def make_selector(
     bandwidths: Bandwidths | None = None,
     seed: int | None = None,
 ) -> Selector:
-    """A selector by method name: ``"dp"``, ``"kdpe"``, ``"kdpe-ood"`` or ``"tr-kdpe"``."""
+    """A selector by method name: ``"dp"``, ``"kdpe"``, ``"kdpe-ood"``, ``"tr-kdpe"`` or
+    ``"kdpe-dir"``."""
     key = name.lower().replace("_", "-")
     if key not in SELECTORS:
         raise ValueError(f"unknown selection method {name!r}; choose one of {sorted(SELECTORS)}")

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
+from kdpe_gym.policies.checkpoints import RUN_LAST_POLICY
 from kdpe_gym.training.presets import PRESETS, get_preset
 from kdpe_gym.training.trainer import BACKBONES, OBSERVATIONS, train
 
@@ -37,7 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--backbone",
         choices=BACKBONES,
         default="cnn",
-        help="denoiser network: cnn = LeRobot's UNet DiffusionPolicy (type 'diffusion'); "
+        help="denoiser network: cnn = LeRobot's UNet DiffusionPolicy (type 'diffusion_min_range'); "
         "transformer = kdpe-gym's transformer denoiser (type 'diffusion_transformer')",
     )
     parser.add_argument(
@@ -72,8 +74,80 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
+def check_input(args: argparse.Namespace) -> None:
+    """Refuse bad ``train`` arguments before any model is built, with one clear message.
+
+    Checks the dataset (exists, is a complete kdpe-gym dataset, has every ``--filter``), the
+    counts, the device and whether ``--out`` fits ``--resume`` for the chosen engine.
+
+    Raises:
+        MissingInputError: the dataset folder, or the run to resume, does not exist.
+        InputError: anything else the user has to change.
+    """
+    import torch
+
+    from kdpe_gym.datasets.lerobot_io import available_filters, read_marker
+    from kdpe_gym.errors import InputError, MissingInputError
+    from kdpe_gym.training.lerobot_engine import TRAIN_CONFIG_FILE
+    from kdpe_gym.training.trainer import STATE_FILE
+
+    root = Path(args.dataset)
+    if not root.exists():
+        raise MissingInputError(
+            f"--dataset {root} does not exist; pass a folder written by `kdpe-gym collect` or "
+            "`kdpe-gym convert robomimic`"
+        )
+    marker = read_marker(root)  # DatasetError (an InputError) unless it is a complete dataset
+    batch_size = args.batch_size or get_preset(args.preset).batch_size
+    if not args.filters and int(marker.get("frames", batch_size)) < batch_size:
+        raise InputError(
+            f"--dataset {root} has {marker['frames']} frames, fewer than one batch of "
+            f"{batch_size}; collect more demonstrations or pass a smaller --batch-size"
+        )
+    unknown = [f for f in args.filters or () if f not in available_filters(root)]
+    if unknown:
+        raise InputError(
+            f"--filter {unknown} matches no episode of {root}; it has {available_filters(root)}"
+        )
+    for flag, value, least in (
+        ("--steps", args.steps, 1),
+        ("--batch-size", args.batch_size, 1),
+        ("--num-workers", args.num_workers, 0),
+    ):
+        if value is not None and value < least:
+            raise InputError(f"{flag} must be >= {least}, got {value}")
+    try:
+        device = torch.device(args.device)
+    except RuntimeError:
+        raise InputError(
+            f"--device {args.device!r} is not a torch device (cpu, cuda, cuda:1, ...)"
+        ) from None
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise InputError(f"--device {args.device} needs CUDA, which this machine lacks; use cpu")
+    out = Path(args.out)
+    if args.engine == "lerobot":
+        has_run = (out / RUN_LAST_POLICY / TRAIN_CONFIG_FILE).is_file()
+        if args.resume and not has_run:
+            raise MissingInputError(f"nothing to resume in --out {out}; drop --resume")
+        if out.exists() and not args.resume:
+            raise InputError(f"--out {out} already exists; pass --resume or choose a new --out")
+    else:
+        has_run = (out / STATE_FILE).is_file()
+        if args.resume and not has_run:
+            raise MissingInputError(
+                f"nothing to resume in --out {out} (no {STATE_FILE}); drop --resume"
+            )
+        if has_run and not args.resume:
+            raise InputError(
+                f"--out {out} already holds a training run; pass --resume or choose a new --out"
+            )
+        if out.exists() and not out.is_dir():
+            raise InputError(f"--out {out} is a file; pass a folder for the checkpoint")
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``kdpe-gym train`` with parsed arguments; returns the exit code."""
+    check_input(args)
     preset = get_preset(args.preset).with_overrides(
         steps=args.steps, batch_size=args.batch_size, seed=args.seed
     )

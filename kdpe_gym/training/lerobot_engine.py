@@ -10,7 +10,7 @@ subprocess. Everything LeRobot's loop brings comes with it: ``accelerate`` (mult
 The output folder is LeRobot's run directory: ``checkpoints/<step>/pretrained_model`` (the
 policy, its processors and ``train_config.json``), ``checkpoints/<step>/training_state`` and the
 ``checkpoints/last`` link. Every kdpe-gym loader accepts the run directory itself
-(:func:`kdpe_gym.training.checkpoints.resolve_checkpoint`).
+(:func:`kdpe_gym.policies.checkpoints.resolve_checkpoint`).
 
 Two things differ from :mod:`kdpe_gym.training.trainer`'s loop: LeRobot's dataloader fetches
 every window through ``delta_timestamps`` (slower on a CPU for low-dimensional data), and
@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from kdpe_gym.training.checkpoints import RUN_LAST_POLICY
+from kdpe_gym.policies.checkpoints import RUN_LAST_POLICY
 from kdpe_gym.training.presets import TrainingPreset
 
 TRAIN_CONFIG_FILE = "train_config.json"
@@ -54,9 +54,7 @@ def lerobot_train_config(
 
     root = Path(dataset)
     meta = dataset_meta(root)
-    policy = build_config(
-        meta, preset, device, backbone, widen_in_processor=True, observations=observations
-    )
+    policy = build_config(meta, preset, device, backbone, observations=observations)
     episodes = None if filters is None else filtered_episode_indices(root, filters)
     if episodes is not None and not episodes:
         raise ValueError(f"no episode of {root} matches the filter(s) {filters}")

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from kdpe_gym.training.normalization import DEFAULT_MIN_RANGE
+from kdpe_gym.policies.normalization import DEFAULT_MIN_RANGE
 
 
 @dataclass(frozen=True)

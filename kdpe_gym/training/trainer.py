@@ -9,7 +9,7 @@ The loop uses LeRobot's own pieces — ``LeRobotDataset`` with ``delta_timestamp
 chunks, ``DiffusionPolicy``, its pre/post processors, its optimizer and LR-scheduler presets —
 and adds what the thesis setting needs on top of LeRobot's defaults:
 
-- min-max statistics widened to a minimum range (:mod:`kdpe_gym.training.normalization`), and
+- min-max statistics widened to a minimum range (:mod:`kdpe_gym.policies.normalization`), and
   the object state normalized too (LeRobot leaves ``ENV`` features unnormalized by default);
 - padded action steps past an episode's end masked out of the loss;
 - ``pretrained_backbone_weights=None`` (nothing is downloaded);
@@ -38,8 +38,8 @@ from pathlib import Path
 
 import torch
 
+from kdpe_gym.policies.normalization import widen_min_max
 from kdpe_gym.training.chunks import InMemoryChunks
-from kdpe_gym.training.normalization import widen_min_max
 from kdpe_gym.training.presets import TrainingPreset
 
 STATE_FILE = "training_state.pt"
@@ -103,19 +103,17 @@ def build_config(
     device: str,
     backbone: str = "cnn",
     *,
-    widen_in_processor: bool = False,
     observations: str = "auto",
 ):
     """The policy config for a dataset's features under ``preset``: a ``DiffusionConfig``
     (``cnn``) or a ``DiffusionTransformerConfig`` (``transformer``), seeing the features that
     ``observations`` names (see :data:`OBSERVATIONS`).
 
-    ``widen_in_processor`` picks a ``cnn`` type whose own processors widen the statistics
-    (``diffusion_min_range``), as LeRobot's training loop needs; this module's loop widens them
-    itself and keeps LeRobot's plain ``diffusion`` type.
+    Both engines write the same types: ``diffusion_min_range`` (LeRobot's UNet policy whose
+    processors widen narrow min-max ranges) or ``diffusion_transformer``. This module's loop
+    widens the statistics itself too; widening is idempotent, so that changes nothing.
     """
     from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature
-    from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 
     features = meta.features
     for key in (STATE_KEY, ACTION_KEY):
@@ -151,14 +149,11 @@ def build_config(
             "causal_attn": preset.causal_attn,
             "min_range": preset.min_range,
         }
-    elif backbone == "cnn" and widen_in_processor:
+    elif backbone == "cnn":
         from kdpe_gym.policies.diffusion_min_range import DiffusionMinRangeConfig
 
         config_class = DiffusionMinRangeConfig
         network = {"down_dims": tuple(preset.down_dims), "min_range": preset.min_range}
-    elif backbone == "cnn":
-        config_class = DiffusionConfig
-        network = {"down_dims": tuple(preset.down_dims)}
     else:
         raise ValueError(f"unknown backbone {backbone!r}; available: {list(BACKBONES)}")
     return config_class(

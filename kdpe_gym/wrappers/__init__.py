@@ -1,1 +1,51 @@
-"""Policy wrappers: population samplers joined with selectors (DP, KDPE, Tr-KDPE, KDPE-OOD)."""
+"""Policy wrappers: population samplers joined with selectors (DP, KDPE, Tr-KDPE, KDPE-OOD).
+
+``from kdpe_gym.wrappers import KDPEPolicy`` works, but lazily (PEP 562): the policy modules
+(and LeRobot, torch) are imported on first access to one of their names, so
+``import kdpe_gym.wrappers`` alone stays cheap.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from kdpe_gym.wrappers.observations import LayoutMismatchError, ObservationAdapter
+    from kdpe_gym.wrappers.policies import (
+        DPPolicy,
+        KDPEOODPolicy,
+        KDPEPolicy,
+        SelectionPolicy,
+        TrKDPEPolicy,
+    )
+    from kdpe_gym.wrappers.sampler import DiffusionPopulationSampler
+
+_EXPORTS: dict[str, str] = {
+    "SelectionPolicy": "kdpe_gym.wrappers.policies",
+    "DPPolicy": "kdpe_gym.wrappers.policies",
+    "KDPEPolicy": "kdpe_gym.wrappers.policies",
+    "TrKDPEPolicy": "kdpe_gym.wrappers.policies",
+    "KDPEOODPolicy": "kdpe_gym.wrappers.policies",
+    "DiffusionPopulationSampler": "kdpe_gym.wrappers.sampler",
+    "ObservationAdapter": "kdpe_gym.wrappers.observations",
+    "LayoutMismatchError": "kdpe_gym.wrappers.observations",
+}
+"""Public name -> the module defining it."""
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    """Import the module defining ``name`` on first access (PEP 562) and cache the value."""
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """The module's own names plus the lazily exported ones."""
+    return sorted({*globals(), *_EXPORTS})

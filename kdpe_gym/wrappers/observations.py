@@ -16,13 +16,18 @@ from collections.abc import Mapping
 import numpy as np
 import torch
 
-ENV_STATE_SOURCE = "object"
-STATE_SOURCES: tuple[str, ...] = ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
-"""Env keys concatenated, in this order, into ``observation.state`` (matches the dataset writer)."""
+from kdpe_gym.contracts.features import (
+    IMAGE_FEATURE_PREFIX,
+    OBS_ENV_STATE,
+    OBS_STATE,
+    camera_of_feature,
+)
+from kdpe_gym.contracts.observations import OBJECT_KEY, ROBOT_STATE_KEYS, image_key
 
-STATE_KEY = "observation.state"
-ENV_STATE_KEY = "observation.environment_state"
-IMAGE_PREFIX = "observation.images."
+# The env keys each feature is built from, under the names this module's users import.
+ENV_STATE_SOURCE = OBJECT_KEY
+STATE_SOURCES: tuple[str, ...] = ROBOT_STATE_KEYS
+"""Env keys concatenated, in this order, into ``observation.state`` (matches the dataset writer)."""
 
 
 class LayoutMismatchError(ValueError):
@@ -39,8 +44,8 @@ def _space_shape(space, key: str) -> tuple[int, ...] | None:
 def image_source(feature_key: str, available: Mapping[str, object]) -> str | None:
     """The env key holding the camera of ``observation.images.<camera>`` (``<camera>`` itself or
     ``<camera>_image``), or ``None`` if the env has neither."""
-    camera = feature_key.removeprefix(IMAGE_PREFIX)
-    for candidate in (camera, f"{camera}_image"):
+    camera = camera_of_feature(feature_key) or feature_key
+    for candidate in (camera, image_key(camera)):
         if candidate in available:
             return candidate
     return None
@@ -59,13 +64,13 @@ class ObservationAdapter:
         unknown = [
             k
             for k in input_features
-            if k not in (STATE_KEY, ENV_STATE_KEY) and not k.startswith(IMAGE_PREFIX)
+            if k not in (OBS_STATE, OBS_ENV_STATE) and not k.startswith(IMAGE_FEATURE_PREFIX)
         ]
         if unknown:
             raise LayoutMismatchError(
                 f"the checkpoint expects observation keys {unknown} that kdpe-gym environments do "
-                f"not provide; known keys are {STATE_KEY}, {ENV_STATE_KEY} and "
-                f"{IMAGE_PREFIX}<camera>"
+                f"not provide; known keys are {OBS_STATE}, {OBS_ENV_STATE} and "
+                f"{IMAGE_FEATURE_PREFIX}<camera>"
             )
         self.input_features = {k: tuple(v) for k, v in input_features.items()}
 
@@ -75,11 +80,11 @@ class ObservationAdapter:
 
     def is_batched(self, observation: Mapping[str, np.ndarray]) -> bool:
         """Whether ``observation`` comes from a vector env (a leading batch dimension)."""
-        probe = STATE_SOURCES[0]
+        probe = ROBOT_STATE_KEYS[0]
         if probe not in observation:
             raise LayoutMismatchError(
                 f"the observation has keys {sorted(observation)}, but a kdpe-gym observation has "
-                f"{list(STATE_SOURCES)}; the checkpoint expects {self.describe()}"
+                f"{list(ROBOT_STATE_KEYS)}; the checkpoint expects {self.describe()}"
             )
         return np.ndim(observation[probe]) == 2
 
@@ -91,11 +96,11 @@ class ObservationAdapter:
         batched = self.is_batched(observation)
         out: dict[str, torch.Tensor] = {}
         for key, shape in self.input_features.items():
-            if key == STATE_KEY:
-                parts = [self._source(observation, k, key) for k in STATE_SOURCES]
+            if key == OBS_STATE:
+                parts = [self._source(observation, k, key) for k in ROBOT_STATE_KEYS]
                 value = np.concatenate([np.asarray(p, dtype=np.float32) for p in parts], axis=-1)
-            elif key == ENV_STATE_KEY:
-                value = np.asarray(self._source(observation, ENV_STATE_SOURCE, key), np.float32)
+            elif key == OBS_ENV_STATE:
+                value = np.asarray(self._source(observation, OBJECT_KEY, key), np.float32)
             else:
                 source = image_source(key, observation)
                 if source is None:
@@ -130,12 +135,12 @@ class ObservationAdapter:
         got: dict[str, tuple[int, ...]] = {}
         spaces = getattr(observation_space, "spaces", {}) or {}
         for key in self.input_features:
-            if key == STATE_KEY:
-                shapes = [_space_shape(observation_space, k) for k in STATE_SOURCES]
+            if key == OBS_STATE:
+                shapes = [_space_shape(observation_space, k) for k in ROBOT_STATE_KEYS]
                 if all(s is not None for s in shapes):
                     got[key] = (sum(s[-1] for s in shapes),)
-            elif key == ENV_STATE_KEY:
-                shape = _space_shape(observation_space, ENV_STATE_SOURCE)
+            elif key == OBS_ENV_STATE:
+                shape = _space_shape(observation_space, OBJECT_KEY)
                 if shape is not None:
                     got[key] = shape
             else:

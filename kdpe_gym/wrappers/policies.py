@@ -31,7 +31,9 @@ from typing import ClassVar
 import numpy as np
 import torch
 
+from kdpe_gym.contracts.features import OBS_STATE
 from kdpe_gym.selection import ActionLayout, Bandwidths, Selector, UniformSelector, make_selector
+from kdpe_gym.selection.diagnostics import displacement_diagnostic
 from kdpe_gym.wrappers.observations import ObservationAdapter, check_compatibility
 from kdpe_gym.wrappers.sampler import (
     DiffusionPopulationSampler,
@@ -54,6 +56,14 @@ class DecisionRecord:
         scores: (N,) the selector's score of every member.
         last_actions: (N, D) last executed action of every member (the KDE's support).
         chosen: (n_action_steps, D) the executed actions.
+        displacement_rank: the chosen member's rank among the N by displacement (‖its last
+            executed position − the current end-effector position‖), 0 = moves least, ties
+            averaged (:func:`kdpe_gym.selection.diagnostics.displacement_diagnostic`);
+            ``None`` when the checkpoint has no ``observation.state`` to read the position from.
+        displacement_rank_normalized: that rank / (N − 1) in [0, 1] (``None`` for N = 1).
+        displacement_chosen: the chosen member's displacement, metres.
+        displacement_median, displacement_iqr: the population's displacement median and
+            inter-quartile range, metres.
     """
 
     env_index: int
@@ -65,9 +75,15 @@ class DecisionRecord:
     scores: np.ndarray
     last_actions: np.ndarray
     chosen: np.ndarray
+    displacement_rank: float | None = None
+    displacement_rank_normalized: float | None = None
+    displacement_chosen: float | None = None
+    displacement_median: float | None = None
+    displacement_iqr: float | None = None
 
-    def summary(self) -> dict[str, float | int | str]:
-        """Scalars for logs and result stores: choice, score range, population spread."""
+    def summary(self) -> dict[str, float | int | str | None]:
+        """Scalars for logs and result stores: choice, score range, population spread and the
+        displacement diagnostic (``None`` where it is unknown)."""
         spread = self.last_actions.std(axis=0)
         return {
             "env_index": self.env_index,
@@ -81,7 +97,33 @@ class DecisionRecord:
             "score_max": float(self.scores.max()),
             "population": int(self.scores.shape[0]),
             "spread_pos": float(np.linalg.norm(spread[:3])),
+            "displacement_rank": self.displacement_rank,
+            "displacement_rank_normalized": self.displacement_rank_normalized,
+            "displacement_chosen": self.displacement_chosen,
+            "displacement_median": self.displacement_median,
+            "displacement_iqr": self.displacement_iqr,
         }
+
+
+def displacement_fields(
+    candidates: torch.Tensor, state: torch.Tensor | None, index: int, layout: ActionLayout
+) -> dict[str, float | None]:
+    """The displacement diagnostic of one decision as :class:`DecisionRecord` fields.
+
+    ``state`` is the current ``observation.state`` (eef position first, as the adapter builds
+    it); without it, or for a multi-arm layout, every field is ``None``.
+    """
+    if state is None or len(layout.arms) != 1:
+        return {}
+    diag = displacement_diagnostic(candidates, state[:3], index, layout)
+    normalized = float(diag.normalized_rank)
+    return {
+        "displacement_rank": float(diag.rank),
+        "displacement_rank_normalized": None if np.isnan(normalized) else normalized,
+        "displacement_chosen": float(diag.chosen),
+        "displacement_median": float(diag.median),
+        "displacement_iqr": float(diag.iqr),
+    }
 
 
 def selection_rng(episode_seed: int, decision: int, selection_seed: int = 0) -> np.random.Generator:
@@ -186,12 +228,44 @@ class SelectionPolicy:
             )
         if cls.method is not None and method is not None and method != cls.method:
             raise ValueError(f"{cls.__name__} always uses method {cls.method!r}, got {method!r}")
-        layout = layout or ActionLayout()
         sampler = DiffusionPopulationSampler.from_pretrained(
             checkpoint, noise_scheduler, num_inference_steps, device
         )
+        policy = cls.from_sampler(
+            sampler,
+            population_size,
+            method=name,
+            bandwidths=bandwidths,
+            layout=layout,
+            seed=seed,
+            record=record,
+            selection_seed=selection_seed,
+        )
+        if env is not None:
+            policy.check_env(env)
+        return policy
+
+    @classmethod
+    def from_sampler(
+        cls,
+        sampler: PopulationSampler,
+        population_size: int = 100,
+        *,
+        method: str | None = None,
+        bandwidths: Bandwidths | None = None,
+        layout: ActionLayout | None = None,
+        seed: int = 0,
+        record: bool = True,
+        selection_seed: int = 0,
+    ) -> SelectionPolicy:
+        """Join an already loaded sampler with this class's selector (``method`` on
+        :class:`SelectionPolicy` itself), so several policies can share one model."""
+        name = cls.method or method
+        if name is None:
+            raise ValueError("SelectionPolicy.from_sampler needs method='dp'|'kdpe'|...")
+        layout = layout or ActionLayout()
         selector = make_selector(name, layout=layout, bandwidths=bandwidths, seed=seed)
-        policy = cls(
+        return cls(
             sampler,
             selector,
             population_size,
@@ -200,9 +274,27 @@ class SelectionPolicy:
             record=record,
             selection_seed=selection_seed,
         )
-        if env is not None:
-            policy.check_env(env)
-        return policy
+
+    def episode_stats(self) -> dict[str, float | int | list[int] | None]:
+        """Per-episode summary of the decisions (benchmark records): how many, which member
+        was chosen each time, and the means of the per-decision scalars (``None`` when the
+        episode took no decision)."""
+        summaries = [r.summary() for r in self.records]
+        out: dict[str, float | int | list[int] | None] = {
+            "decisions": len(self.records),
+            "choices": [int(r.index) for r in self.records],
+        }
+
+        def mean(values: list) -> float | None:
+            values = [v for v in values if v is not None]
+            return float(np.mean(values)) if values else None
+
+        out["score_chosen_mean"] = mean([s["score_chosen"] for s in summaries])
+        out["score_gap_mean"] = mean([s["score_max"] - s["score_min"] for s in summaries])
+        out["population_spread_mean"] = mean([s["spread_pos"] for s in summaries])
+        for key in (k for k in (summaries[0] if summaries else {}) if k.startswith("displacement")):
+            out[f"{key}_mean"] = mean([s[key] for s in summaries])
+        return out
 
     def check_env(self, env) -> None:
         """Compare the checkpoint's observation keys and action layout with ``env``'s spaces
@@ -214,13 +306,19 @@ class SelectionPolicy:
         )
 
     # ---- episode bookkeeping ------------------------------------------------------------
-    def reset(self, seed: int | Sequence[int] | None = None, num_envs: int | None = None) -> None:
+    def reset(
+        self,
+        seed: int | Sequence[int] | None = None,
+        num_envs: int | None = None,
+        info: Mapping | None = None,
+    ) -> None:
         """Start new episodes: forget histories and queued actions, clear ``records``.
 
         ``seed`` is the env's episode seed (a sequence: one per vector-env row); without it the
         policy numbers episodes from its own ``seed`` again (seed, seed + 1, ... in the order
         episodes start), so every method replays the same noise. ``num_envs`` defaults to the
-        length of ``seed`` or, if unknown, is taken from the first observation.
+        length of ``seed`` or, if unknown, is taken from the first observation. ``info`` (the
+        env's reset info, :class:`~kdpe_gym.contracts.agent.Agent`'s signature) is not needed.
         """
         self.records = []
         if seed is None:
@@ -302,19 +400,40 @@ class SelectionPolicy:
             slot.step += 1
         return actions.astype(np.float32)
 
+    def choose(
+        self,
+        history: Mapping[str, torch.Tensor],
+        seeds: Sequence[int],
+        decisions: Sequence[int],
+    ) -> tuple[torch.Tensor, list]:
+        """The decision step: sample a population for each row of ``history`` (B, n_obs_steps,
+        …) with the noise of (seed, decision), and let the selector choose in each.
+
+        Returns the executed slices (B, N, n_action_steps, D) and one selection per row (its
+        ``index``, ``scores``, ``take``). Every way of acting (``act``, ``predict``, the LeRobot
+        ``kdpe`` policy) goes through this step.
+        """
+        generators = [decision_generator(s, d) for s, d in zip(seeds, decisions, strict=True)]
+        population = self.sampler.sample(history, self.population_size, generators)
+        executed = population.executed_actions
+        selections = [
+            self.selector.select(executed[i], generator=selection_rng(s, d, self.selection_seed))
+            for i, (s, d) in enumerate(zip(seeds, decisions, strict=True))
+        ]
+        return executed, selections
+
     def _decide(self, rows: list[int]) -> None:
         slots = [self._slots[b] for b in rows]
         keys = list(self.adapter.input_features)
         stacked = {
             k: torch.stack([torch.stack([h[k] for h in s.history]) for s in slots]) for k in keys
         }
-        generators = [decision_generator(s.seed, s.decision) for s in slots]
-        population = self.sampler.sample(stacked, self.population_size, generators)
-        executed = population.executed_actions
+        executed, selections = self.choose(
+            stacked, [s.seed for s in slots], [s.decision for s in slots]
+        )
         for i, (b, slot) in enumerate(zip(rows, slots, strict=True)):
             candidates = executed[i]
-            rng = selection_rng(slot.seed, slot.decision, self.selection_seed)
-            selection = self.selector.select(candidates, generator=rng)
+            selection = selections[i]
             index = int(selection.index)
             chosen = candidates[index].cpu().numpy()
             slot.queue.extend(list(chosen))
@@ -330,6 +449,9 @@ class SelectionPolicy:
                         scores=np.asarray(torch.as_tensor(selection.scores).cpu()),
                         last_actions=candidates[:, -1].cpu().numpy(),
                         chosen=chosen,
+                        **displacement_fields(
+                            candidates, slot.history[-1].get(OBS_STATE), index, self.layout
+                        ),
                     )
                 )
             slot.decision += 1

@@ -26,7 +26,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import torch
 
-from kdpe_gym.training.checkpoints import resolve_checkpoint
+from kdpe_gym.policies.checkpoints import resolve_checkpoint
 
 ACTION_KEY = "action"
 STATE_KEY = "observation.state"

@@ -3,6 +3,7 @@ reports rebuilt from the store."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -261,22 +262,89 @@ def test_store_refuses_reuse_and_changed_settings(tiny_checkpoint, tmp_path):
 
 
 def test_bad_arguments_name_the_problem(tiny_checkpoint):
-    with pytest.raises(ValueError, match="unknown methods"):
+    with pytest.raises(ValueError, match="unknown method 'best'"):
         _config(tiny_checkpoint, methods=("best",))
-    with pytest.raises(ValueError, match="ddim:10"):
-        main(
-            [
-                "bench",
-                "--tasks",
-                "Lift",
-                "--checkpoints",
-                "ph=x",
-                "--sampler",
-                "euler",
-                "--out",
-                "/tmp/never",
-            ]
-        )
+    with pytest.raises(ValueError, match="runs on grasping envs"):
+        _config(tiny_checkpoint, methods=("oracle",))
+
+
+def _one_line_error(capsys, argv: list[str]) -> str:
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and len(err.splitlines()) == 1, err
+    return err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--tasks", "Nope", "--checkpoints", "ph=x"], "unknown task 'Nope'"),
+        (["--tasks", "Lift", "--checkpoints", "ph=x", "--sampler", "euler"], "ddim:10"),
+        (["--tasks", "Lift", "--checkpoints", "Lift/ph=/nonexistent"], "/nonexistent"),
+        (["--tasks", "Lift"], "--checkpoints"),
+        (["--tasks", "Lift", "--checkpoints", "ph=x", "--methods", "best"], "unknown method"),
+        (["--tasks", "Lift,GraspPartialView", "--checkpoints", "Lift/ph=x"], "mixes env families"),
+    ],
+)
+def test_cli_bad_input_is_one_line_and_exit_2(capsys, tmp_path, argv, message):
+    err = _one_line_error(capsys, ["bench", *argv, "--out", str(tmp_path / "run")])
+    assert message in err and err.startswith("kdpe-gym bench: error:")
+    assert not (tmp_path / "run" / "records.jsonl").exists()
+
+
+def test_a_checkpoint_that_does_not_fit_its_env_is_refused_before_any_episode(
+    tiny_checkpoint, tmp_path, capsys
+):
+
+    env_id = "tests.wrappers.toy_env:KDPEToyReachNoObject-v0"  # lacks the checkpoint's object
+    argv = ["bench", "--tasks", env_id, "--checkpoints", f"ph={tiny_checkpoint}"]
+    argv += ["--methods", "kdpe", "--episodes", "2", "--population", "4", "--videos", "0"]
+    err = _one_line_error(capsys, [*argv, "--out", str(tmp_path / "run")])
+    assert "does not fit" in err and str(tiny_checkpoint) in err
+    records = tmp_path / "run" / "records.jsonl"
+    assert not records.exists() or not records.read_text().strip()
+
+
+@pytest.mark.parametrize("n", range(1, 31))
+def test_report_handles_all_success_and_all_failure_cells(n, tmp_path):
+    from kdpe_gym.benchmark.manipulation_report import bar_plot
+
+    for success in (True, False):
+        lo, hi = wilson_interval(n if success else 0, n)
+        p = 1.0 if success else 0.0
+        assert 0.0 <= lo <= p <= hi <= 1.0
+        records = [
+            {
+                "task": "Lift",
+                "quality": "ph",
+                "method": "kdpe",
+                "repeat": 0,
+                "episode": i,
+                "success": success,
+                "error": None,
+            }
+            for i in range(n)
+        ]
+        assert f"| KDPE | {100 * p:.1f} [" in markdown_table(records)
+        bar_plot(records, tmp_path / "bars.png")  # a negative error bar would raise
+        assert (tmp_path / "bars.png").stat().st_size > 1000
+
+
+def test_an_errored_cell_is_never_shown_as_a_success_rate():
+    records = [
+        {
+            "task": "Can",
+            "quality": "ph",
+            "method": "kdpe",
+            "repeat": 0,
+            "episode": i,
+            "success": False,
+            "error": "LayoutMismatchError: ...",
+        }
+        for i in range(3)
+    ]
+    table = markdown_table(records)
+    assert "error (3/3 episodes)" in table and "0.0" not in table
 
 
 def test_local_order_interleaves_methods_so_partial_runs_stay_balanced(tiny_checkpoint):
@@ -289,3 +357,103 @@ def test_local_order_interleaves_methods_so_partial_runs_stay_balanced(tiny_chec
     assert first_round == [("dp", 0), ("dp", 1), ("kdpe", 0), ("tr-kdpe", 0), ("kdpe-ood", 0)]
     assert [s.episode for s in chunks[5]] == [5, 6, 7, 8, 9]
     assert sorted(s.key for c in chunks for s in c) == sorted(s.key for s in plan_episodes(config))
+
+
+# ---- a second env family, and envs that fail in reset or return NaN --------------------------
+
+TOY_GUESS = "tests.benchmark.toy_family:KDPEToyGuess-v0"
+
+
+def _toy_config(**overrides) -> BenchConfig:
+    values = dict(
+        tasks=(TOY_GUESS,),
+        checkpoints=(CheckpointSpec(task=TOY_GUESS, quality="-", path=""),),
+        methods=("toy-hint", "toy-noisy"),
+        episodes=6,
+        repeats=2,
+        videos=0,
+        threads=1,
+        plugins=("tests.benchmark.toy_family",),
+    )
+    values.update(overrides)
+    return BenchConfig(**values)
+
+
+@pytest.fixture(scope="module")
+def toy_reference(tmp_path_factory):
+    config = _toy_config()
+    return config, _run(config, tmp_path_factory.mktemp("toy"))
+
+
+def test_a_second_family_runs_through_the_same_runner(toy_reference, tmp_path):
+    config, records = toy_reference
+    assert len(records) == 6 * (1 + 2)  # the stochastic method is repeated
+    assert {r["method"] for r in records} == {"toy-hint", "toy-noisy"}
+    for record in records:  # the family's info keys and the agent's stats are recorded
+        assert record["abs_error"] is not None and record["guesses"] >= 1
+        assert record["acts"] == record["guesses"] and record["error"] is None
+    noisy = {r["repeat"]: r["abs_error"] for r in records if r["method"] == "toy-noisy"}
+    assert len(set(noisy.values())) == 2  # repeats draw different noise
+    report = write_report(_run_dir_of(config, tmp_path, records))
+    assert "| toy-hint | KDPEToyGuess" in report and "mean abs error" in report
+
+
+def _run_dir_of(config: BenchConfig, tmp_path: Path, records: list[dict]) -> Path:
+    store = ResultStore.open(tmp_path / "report", config)
+    store.extend(records)
+    return store.run_dir
+
+
+def test_a_second_family_is_identical_across_workers_and_processes(toy_reference, tmp_path):
+    config, records = toy_reference
+    wide = _run(config, tmp_path / "w2", workers=2)
+    procs = _run(config, tmp_path / "p2", processes=2)
+    assert _comparable(wide) == _comparable(records) == _comparable(procs)
+
+
+@pytest.mark.parametrize("options", [dict(workers=2), dict(processes=2)])
+def test_reset_failures_and_nan_observations_are_recorded(toy_reference, tmp_path, options):
+    config, clean = toy_reference
+    base = config.base_seed
+    broken = dataclasses.replace(
+        config, env_kwargs={"fail_reset_seeds": [base + 1], "nan_seeds": [base + 4]}
+    )
+    records = _run(broken, tmp_path / "broken", **options)
+    assert len(records) == len(clean)
+    for record in records:
+        if record["env_seed"] == base + 1:
+            assert "simulated reset failure" in record["error"] and not record["success"]
+        elif record["env_seed"] == base + 4:
+            assert "NaN" in record["error"] and not record["success"]
+        else:
+            assert record["error"] is None
+    others = [r for r in records if r["env_seed"] not in (base + 1, base + 4)]
+    expected = [r for r in clean if r["env_seed"] not in (base + 1, base + 4)]
+    assert _comparable(others) == _comparable(expected)
+
+
+@pytest.mark.parametrize("options", [dict(workers=2), dict(processes=2)])
+def test_manipulation_reset_failures_and_nan_observations(tiny_checkpoint, tmp_path, options):
+    from tests.benchmark.crashing_env import NAN_ID, RESET_CRASH_ID
+
+    kwargs = dict(methods=("kdpe",), episodes=4, base_seed=30, repeats=1)
+    crash = _run(
+        _config(tiny_checkpoint, env_id=f"tests.benchmark.crashing_env:{RESET_CRASH_ID}", **kwargs),
+        tmp_path / "reset",
+        **options,
+    )
+    nan = _run(
+        _config(tiny_checkpoint, env_id=f"tests.benchmark.crashing_env:{NAN_ID}", **kwargs),
+        tmp_path / "nan",
+        **options,
+    )
+    clean = _run(_config(tiny_checkpoint, **kwargs), tmp_path / "clean", **options)
+    by_seed = lambda rs: {r["env_seed"]: r for r in rs}  # noqa: E731
+    crash, nan, clean = by_seed(crash), by_seed(nan), by_seed(clean)
+    assert "scene-building failure" in crash[30]["error"] and crash[30]["steps"] == 0
+    assert "nan" in nan[31]["error"].lower()
+    keys = ("success", "steps", "choices", "score_chosen_mean", "error")
+    for seed in (31, 32, 33):
+        assert {k: crash[seed][k] for k in keys} == {k: clean[seed][k] for k in keys}
+    for seed in (30, 32, 33):
+        assert {k: nan[seed][k] for k in keys} == {k: clean[seed][k] for k in keys}

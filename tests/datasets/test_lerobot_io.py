@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from kdpe_gym.contracts.features import ACTION
 from kdpe_gym.datasets.lerobot_io import (
-    ACTION_KEY,
     DatasetError,
     Episode,
     EpisodeInfo,
@@ -81,9 +81,9 @@ def test_lerobot_class_reads_frames(lowdim_dataset: tuple[Path, list[Episode]]) 
     ds = open_dataset(root)
     assert ds.num_episodes == 3
     assert ds.fps == 20
-    assert ds.features[ACTION_KEY]["names"][3] == "rot6d_r0c0"
+    assert ds.features[ACTION]["names"][3] == "rot6d_r0c0"
     item = ds[len(episodes[0]) + 2]  # third frame of the second episode
-    np.testing.assert_allclose(item[ACTION_KEY].numpy(), episodes[1].action[2])
+    np.testing.assert_allclose(item[ACTION].numpy(), episodes[1].action[2])
     assert item["task"] == "lift the cube"
 
 
@@ -110,14 +110,14 @@ def test_action_chunks_have_padding_masks(lowdim_dataset: tuple[Path, list[Episo
     ds = open_dataset(root, delta_timestamps=action_chunk_timestamps(horizon=16, n_obs_steps=2))
     n0 = len(episodes[0])
     last = ds[n0 - 1]  # last frame of the first episode
-    assert last[ACTION_KEY].shape == (16, 10)
+    assert last[ACTION].shape == (16, 10)
     pad = last["action_is_pad"].numpy()
     assert not pad[:2].any() and pad[2:].all()
     first = ds[0]
     assert first["observation.state_is_pad"].tolist() == [True, False]
     # Episode 0 has 12 frames: chunk step 0 is padding before the start, steps 1..12 are the
     # episode, steps 13..15 pad past its end.
-    np.testing.assert_allclose(first[ACTION_KEY][1:13].numpy(), episodes[0].action)
+    np.testing.assert_allclose(first[ACTION][1:13].numpy(), episodes[0].action)
     assert first["action_is_pad"].tolist() == [True] + [False] * 12 + [True] * 3
 
 

@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from kdpe_gym.cli import main
-from kdpe_gym.training.checkpoints import resolve_checkpoint
+from kdpe_gym.policies.checkpoints import resolve_checkpoint
 from kdpe_gym.training.lerobot_engine import (
     lerobot_train_command,
     lerobot_train_config,

@@ -41,7 +41,7 @@ def test_training_writes_a_lerobot_checkpoint(dataset, tmp_path):
     ):
         assert (out / name).is_file()
     config = json.loads((out / "config.json").read_text())
-    assert config["type"] == "diffusion"
+    assert config["type"] == "diffusion_min_range"  # the same type as --engine lerobot
     assert (config["horizon"], config["n_obs_steps"], config["n_action_steps"]) == (16, 2, 8)
     assert config["pretrained_backbone_weights"] is None
     assert config["do_mask_loss_for_padding"] is True

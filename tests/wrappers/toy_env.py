@@ -87,3 +87,13 @@ class ToyReachEnv(gym.Env):
 
 if TOY_ID not in gym.registry:
     gym.register(TOY_ID, entry_point=ToyReachEnv, max_episode_steps=TOY_HORIZON)
+
+TOY_NO_OBJECT_ID = "KDPEToyReachNoObject-v0"
+"""The toy env without the ``object`` key: a checkpoint trained with it does not fit."""
+if TOY_NO_OBJECT_ID not in gym.registry:
+    gym.register(
+        TOY_NO_OBJECT_ID,
+        entry_point=ToyReachEnv,
+        max_episode_steps=TOY_HORIZON,
+        kwargs={"with_object": False},
+    )

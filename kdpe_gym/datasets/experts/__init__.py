@@ -1,45 +1,37 @@
 """Scripted experts: one waypoint script per task, driven with an operator's behaviour.
 
-``script_for(task)`` returns the script of a task; :mod:`.operators` defines the ``ph`` and
-``mh`` operators; :func:`.rollout.run_expert` records one demonstration.
+The registry row of a task names its expert (``TaskSpec.expert``, ``"module:function"``);
+``script_for(task)`` resolves it. :mod:`.operators` defines the ``ph`` and ``mh`` operators;
+:func:`.rollout.run_expert` records one demonstration.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Iterator
 
-from kdpe_gym.datasets.experts import (
-    can,
-    coffee,
-    lift,
-    square,
-    stack,
-    stack_three,
-    three_piece_assembly,
-    tool_hang,
-)
 from kdpe_gym.datasets.experts.motions import ScriptContext
 from kdpe_gym.datasets.experts.waypoints import Waypoint
+from kdpe_gym.errors import InputError
+from kdpe_gym.registry import TASKS, task_spec
 
 Script = Callable[[ScriptContext], Iterator[Waypoint]]
 
-SCRIPTS: dict[str, Script] = {
-    "Lift": lift.script,
-    "Can": can.script,
-    "Square": square.script,
-    "StackThree": stack_three.script,
-    "Stack": stack.script,
-    "Coffee": coffee.script,
-    "ThreePieceAssembly": three_piece_assembly.script,
-    "ToolHang": tool_hang.script,
-}
-"""Task name (``kdpe_gym.registry``) -> scripted expert."""
+
+def tasks_with_experts() -> list[str]:
+    """The names of the tasks whose registry row names a scripted expert."""
+    return sorted(spec.name for spec in TASKS if spec.expert)
 
 
 def script_for(task: str) -> Script:
     """The scripted expert of ``task``; raises naming the tasks that have one."""
-    if task not in SCRIPTS:
-        raise ValueError(
-            f"no scripted expert for task {task!r}; experts exist for {sorted(SCRIPTS)}"
+    try:
+        spec = task_spec(task)
+    except InputError:
+        spec = None
+    if spec is None or not spec.expert:
+        raise InputError(
+            f"no scripted expert for task {task!r}; experts exist for {tasks_with_experts()}"
         )
-    return SCRIPTS[task]
+    module, _, function = spec.expert.partition(":")
+    return getattr(importlib.import_module(module), function)

@@ -15,16 +15,25 @@ waypoint follower and the task scripts read:
 
 Every random choice is drawn from a generator seeded by (task, operator, seed), so a demo is
 reproducible from those three values.
+
+``operators("mh", pauses=False)`` gives the same six operators without hesitation pauses
+(:meth:`Operator.without_pauses`): their speed, jitter, missed grasps, detours and strategies
+are unchanged, to test whether pauses in the data drive KDPE's preference for members that
+barely move (issue 13). Skipping the pause draws shifts each episode's random stream, so such a
+demo is a different draw from the same operator, not the paused demo with its pauses cut out.
 """
 
 from __future__ import annotations
 
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 PROFILES: tuple[str, ...] = ("ph", "mh")
+
+NO_PAUSE_FILTER = "nopause"
+"""The episode filter key of demonstrations collected with ``pauses=False``."""
 
 
 @dataclass(frozen=True)
@@ -57,6 +66,15 @@ class Operator:
         given = np.asarray(self.strategy_weights[:count], dtype=np.float64)
         weights[: given.size] = given
         return weights / weights.sum()
+
+    def without_pauses(self) -> Operator:
+        """This operator with every other behaviour kept but no hesitation pauses."""
+        return replace(self, pause_prob=0.0, pause_steps=(0, 0))
+
+    @property
+    def pauses(self) -> bool:
+        """Whether the operator ever pauses before a waypoint."""
+        return self.pause_prob > 0
 
 
 PH_OPERATOR = Operator(
@@ -176,13 +194,16 @@ MH_OPERATORS: tuple[Operator, ...] = (
 """The six mixed-quality operators: 2 better, 2 okay, 2 worse (RoboMimic's mh layout)."""
 
 
-def operators(profile: str) -> tuple[Operator, ...]:
-    """The operators of a profile (``"ph"``: one, ``"mh"``: six)."""
+def operators(profile: str, *, pauses: bool = True) -> tuple[Operator, ...]:
+    """The operators of a profile (``"ph"``: one, ``"mh"``: six); ``pauses=False`` removes
+    their hesitation pauses and keeps everything else (the ph operator never pauses)."""
     if profile == "ph":
-        return (PH_OPERATOR,)
-    if profile == "mh":
-        return MH_OPERATORS
-    raise ValueError(f"unknown profile {profile!r}; use one of {list(PROFILES)}")
+        team = (PH_OPERATOR,)
+    elif profile == "mh":
+        team = MH_OPERATORS
+    else:
+        raise ValueError(f"unknown profile {profile!r}; use one of {list(PROFILES)}")
+    return team if pauses else tuple(op.without_pauses() for op in team)
 
 
 def operator_named(name: str) -> Operator:

@@ -19,8 +19,7 @@ from kdpe_gym.datasets.experts.motions import (
     top_down,
 )
 from kdpe_gym.datasets.experts.waypoints import Waypoint
-
-HALF = {"cubeA": 0.02, "cubeB": 0.025, "cubeC": 0.02}
+from kdpe_gym.envs.tasks.stack_three import CUBE_HALF_SIZES as HALF
 
 
 def script(ctx: ScriptContext) -> Iterator[Waypoint]:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 
-from kdpe_gym.training.normalization import DEFAULT_MIN_RANGE
+from kdpe_gym.policies.normalization import DEFAULT_MIN_RANGE
 
 POLICY_TYPE = "diffusion_min_range"
 

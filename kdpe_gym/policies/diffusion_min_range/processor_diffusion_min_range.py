@@ -17,7 +17,7 @@ from lerobot.processor import PolicyAction, PolicyProcessorPipeline
 from kdpe_gym.policies.diffusion_min_range.configuration_diffusion_min_range import (
     DiffusionMinRangeConfig,
 )
-from kdpe_gym.training.normalization import widen_for_config
+from kdpe_gym.policies.normalization import widen_for_config
 
 
 def make_diffusion_min_range_pre_post_processors(

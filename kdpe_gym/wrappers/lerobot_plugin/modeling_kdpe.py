@@ -14,8 +14,8 @@ from torch import Tensor
 
 from kdpe_gym.selection import ActionLayout, Bandwidths, make_selector
 from kdpe_gym.wrappers.lerobot_plugin.configuration_kdpe import KDPESelectionConfig
-from kdpe_gym.wrappers.policies import SelectionPolicy, selection_rng
-from kdpe_gym.wrappers.sampler import DiffusionPopulationSampler, decision_generator
+from kdpe_gym.wrappers.policies import SelectionPolicy
+from kdpe_gym.wrappers.sampler import DiffusionPopulationSampler
 
 
 class KDPESelectionPolicy(PreTrainedPolicy):
@@ -82,17 +82,10 @@ class KDPESelectionPolicy(PreTrainedPolicy):
         }
         rows = history[keys[0]].shape[0]
         seeds = [self.config.seed + b for b in range(rows)]
-        population = sampler.sample(
-            history,
-            self.config.population_size,
-            [decision_generator(s, 0) for s in seeds],
-        )
-        chunks = []
-        for b, candidates in enumerate(population.executed_actions):
-            rng = selection_rng(seeds[b], 0)
-            chunks.append(
-                self.selection.selector.select(candidates, generator=rng).take(candidates)
-            )
+        executed, selections = self.selection.choose(history, seeds, [0] * rows)
+        chunks = [
+            sel.take(candidates) for sel, candidates in zip(selections, executed, strict=True)
+        ]
         return torch.stack(chunks)
 
     @torch.no_grad()

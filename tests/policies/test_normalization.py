@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from kdpe_gym.training.normalization import widen_min_max
+from kdpe_gym.policies.normalization import widen_min_max
 
 
 def test_narrow_dimensions_are_widened_around_their_midpoint():

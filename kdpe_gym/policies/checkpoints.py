@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from kdpe_gym.errors import MissingInputError
+
 CONFIG_FILE = "config.json"
 RUN_LAST_POLICY = Path("checkpoints") / "last" / "pretrained_model"
 
@@ -17,7 +19,8 @@ def resolve_checkpoint(path: str | Path) -> Path:
     """The policy folder (holding ``config.json``) that ``path`` names.
 
     ``path`` may be the folder itself or a LeRobot run directory (its last checkpoint is
-    used). Raises ``FileNotFoundError`` saying what was looked for otherwise.
+    used). Raises :class:`~kdpe_gym.errors.MissingInputError` (a ``FileNotFoundError``) saying
+    what was looked for otherwise.
     """
     path = Path(path)
     if (path / CONFIG_FILE).is_file():
@@ -25,7 +28,7 @@ def resolve_checkpoint(path: str | Path) -> Path:
     last = path / RUN_LAST_POLICY
     if (last / CONFIG_FILE).is_file():
         return last
-    raise FileNotFoundError(
+    raise MissingInputError(
         f"no checkpoint at {path}: expected {path / CONFIG_FILE} (a policy folder written by "
         f"`kdpe-gym train --out`) or {last / CONFIG_FILE} (a LeRobot run directory written by "
         "`kdpe-gym train --engine lerobot` or `lerobot-train`)"

@@ -26,7 +26,8 @@ def widen_min_max(
 ) -> dict[str, dict[str, Any]]:
     """A copy of ``stats`` whose ``min``/``max`` of ``keys`` span at least ``min_range``.
 
-    Dimensions already wider are untouched; narrower ones keep their midpoint. Other
+    Dimensions already wider (or already widened) are untouched; narrower ones keep their
+    midpoint. Other
     statistics (mean, std, quantiles, counts) and other keys are copied unchanged.
     """
     if not np.isfinite(min_range) or min_range <= 0:
@@ -41,7 +42,10 @@ def widen_min_max(
         lo = np.asarray(entry["min"], dtype=np.float64)
         hi = np.asarray(entry["max"], dtype=np.float64)
         mid = (lo + hi) / 2
-        half = np.maximum((hi - lo) / 2, min_range / 2)
+        # A range already widened (to float precision) is left alone, so widening twice (our
+        # loop, then the policy type's processor) changes nothing, bit for bit.
+        narrow = (hi - lo) < min_range * (1 - 1e-5)
+        half = np.where(narrow, min_range / 2, (hi - lo) / 2)
         dtype = (
             np.asarray(entry["min"]).dtype
             if np.asarray(entry["min"]).dtype.kind == "f"

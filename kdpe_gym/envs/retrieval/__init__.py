@@ -1,0 +1,1 @@
+"""The personalized-retrieval env family (``kdpe_gym/PersonalizedRetrieval-v0``)."""

@@ -1,0 +1,129 @@
+"""``kdpe-gym retrieval-alpha-sweep`` (the concept/context bias probe) and ``kdpe-gym
+retrieval-examples`` (pictures of a method's top-ranked images), both through ``gym.make``.
+
+Errors the user can fix (:class:`~kdpe_gym.errors.InputError`) are printed by the CLI as one
+line with exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+
+def _env_kwargs(root: str | None, split: str, shots: int) -> dict:
+    kwargs = {"split": split, "shots": shots}
+    if root:
+        kwargs["root"] = root
+    return kwargs
+
+
+def _alpha_sweep(args: argparse.Namespace) -> int:
+    os.environ.setdefault("HF_HUB_OFFLINE", "1")
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from kdpe_gym.retrieval.methods.alpha_sweep import (
+        DEFAULT_ALPHAS,
+        alpha_sweep,
+        sweep_markdown,
+        write_sweep,
+    )
+
+    alphas = tuple(float(a) for a in args.alphas.split(",")) if args.alphas else DEFAULT_ALPHAS
+    datasets = [("synthetic" if args.root is None else Path(args.root).name, args.root)]
+    if args.real_root:
+        datasets.append((f"real ({Path(args.real_root).name})", args.real_root))
+    sweeps = {
+        name: alpha_sweep(
+            args.embedder,
+            _env_kwargs(root, args.split, args.shots),
+            alphas=alphas,
+            seed=args.seed,
+            device=args.device,
+            progress=not args.quiet,
+        )
+        for name, root in datasets
+    }
+    written = write_sweep(sweeps, Path(args.out))
+    print(sweep_markdown(sweeps))
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def _examples(args: argparse.Namespace) -> int:
+    os.environ.setdefault("HF_HUB_OFFLINE", "1")
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import gymnasium as gym
+
+    import kdpe_gym  # noqa: F401 - registers the env ids
+    from kdpe_gym.benchmark.methods import method_spec
+    from kdpe_gym.contracts.agent import AgentContext
+    from kdpe_gym.retrieval.methods.alpha_sweep import ENV_ID
+    from kdpe_gym.retrieval.methods.examples import collect_examples, plot_examples
+
+    env = gym.make(ENV_ID, **_env_kwargs(args.root, args.split, args.shots))
+    try:
+        spec = method_spec(args.method)
+        agent = spec.build(
+            AgentContext(
+                method=args.method, artifact=args.embedder, options={"device": args.device}
+            )
+        )
+        examples = collect_examples(env, agent, seed=args.seed, count=args.count, top=args.top)
+        _, info = env.reset(seed=args.seed)
+        out = Path(args.out)
+        path = plot_examples(
+            examples, info["pool"], out, title=f"{spec.label}, k = {args.shots}, seed {args.seed}"
+        )
+    finally:
+        env.close()
+    summary = [{"query": e.text, "AP": round(e.ap, 4), "top": list(e.ranked)} for e in examples]
+    print(json.dumps(summary, indent=1))
+    print(f"wrote {path}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``retrieval-alpha-sweep`` and ``retrieval-examples`` to ``kdpe-gym``."""
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument(
+        "--embedder",
+        required=True,
+        help="checkpoint folder (kdpe-gym train-embedder) or open_clip:MODEL:/path/to/weights",
+    )
+    common.add_argument(
+        "--root", help="dataset root (default: the synthetic default dataset, generated if absent)"
+    )
+    common.add_argument("--split", default="test")
+    common.add_argument("--shots", type=int, default=5, help="support images per concept")
+    common.add_argument("--seed", type=int, default=0, help="episode seed (support draw)")
+    common.add_argument("--device", default="cpu")
+    common.add_argument("--quiet", action="store_true", help="no progress bars")
+
+    sweep = subparsers.add_parser(
+        "retrieval-alpha-sweep",
+        parents=[common],
+        help="mAP of norm((1-a)*concept images + a*context text) against a (bias probe)",
+        description=(
+            "The concept/context bias probe of the thesis (Fig. 7.5) through gym.make: one "
+            "episode per alpha, same support draw; writes alpha_sweep.{json,md,png}."
+        ),
+    )
+    sweep.add_argument("--alphas", help="comma-separated values in [0, 1] (default 0,0.1,...,1)")
+    sweep.add_argument(
+        "--real-root", help="also sweep a real ConCon-Chi copy (a second line in the plot)"
+    )
+    sweep.add_argument("--out", required=True, help="output folder")
+    sweep.set_defaults(func=_alpha_sweep)
+
+    examples = subparsers.add_parser(
+        "retrieval-examples",
+        parents=[common],
+        help="a picture of a few queries, their ground truth and a method's top-ranked images",
+    )
+    examples.add_argument("--method", default="token", help="a retrieval method name")
+    examples.add_argument("--count", type=int, default=4, help="queries shown")
+    examples.add_argument("--top", type=int, default=5, help="top-ranked images shown")
+    examples.add_argument("--out", required=True, help="PNG file to write")
+    examples.set_defaults(func=_examples)

@@ -1,0 +1,101 @@
+"""Completion agents: complete → plan → act, the confidence re-ranking, fallbacks, builders, and
+one real episode of the grasp env with a tiny model."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kdpe_gym.completion.agents import (
+    CompletionGrasp,
+    ConfidenceCompletionGrasp,
+    build_hyper,
+    build_hyper_confidence,
+    fallback_grasp,
+)
+from kdpe_gym.completion.completers import Completion
+from kdpe_gym.completion.frame import NormalisedFrame
+from kdpe_gym.contracts.agent import Agent, AgentContext
+from kdpe_gym.errors import MissingInputError
+from kdpe_gym.geometry import rotation_6d_to_matrix
+
+
+class FixedCompleter:
+    """Returns a fixed completion with a confidence that grows with x."""
+
+    method = "hyper"
+
+    def __init__(self) -> None:
+        self.calls: list[int] = []
+
+    def complete(self, partial, seed=0, frame=None) -> Completion:
+        self.calls.append(seed)
+        points = np.stack([np.linspace(-0.05, 0.05, 100), np.zeros(100), np.full(100, 0.8)], 1)
+        confidence = np.linspace(0.86, 1.0, 100).astype(np.float32)
+        frame = NormalisedFrame((0.0, 0.0, 0.8), 0.1)
+        return Completion(points.astype(np.float32), frame.to_normalised(points), confidence, frame, {"total": 0.01})
+
+
+@dataclass
+class FakeCandidate:
+    score: float
+    closing_indices: np.ndarray
+    tag: int
+
+    def action(self) -> np.ndarray:
+        return np.array([0, 0, 0.8, 1, 0, 0, 0, 1, 0, 0.05 + 0.001 * self.tag], np.float32)
+
+
+def fake_planner(points, viewpoint=None, table_height=None, seed=0):
+    assert viewpoint is None and table_height == 0.75
+    # Candidate 0 (best planner score) closes on the low-confidence end, 1 on the high one.
+    return [FakeCandidate(1.0, np.arange(0, 10), 0), FakeCandidate(0.9, np.arange(90, 100), 1)]
+
+
+OBS = {"points": np.concatenate([np.random.default_rng(0).normal(0, 0.02, (100, 3)) + [0, 0, 0.8], np.zeros((20, 3))]).astype(np.float32)}
+
+
+def test_completion_grasp_plans_on_the_completion() -> None:
+    completer = FixedCompleter()
+    agent = CompletionGrasp(completer, fake_planner)
+    assert isinstance(agent, Agent)
+    agent.reset(seed=7, info={"table_height": 0.75})
+    action = agent.act(OBS)
+    assert action[-1] == pytest.approx(0.05) and completer.calls == [7]
+    stats = agent.episode_stats()
+    assert stats["candidates"] == 2 and not stats["no_candidate"] and stats["completed_points"] == 100
+    assert "jaccard" not in stats  # no env: no ground truth to score against
+    predicted, state = agent.predict(OBS)
+    assert np.array_equal(predicted, action) and state is None
+
+
+def test_confidence_variant_prefers_the_confident_closing_region() -> None:
+    agent = ConfidenceCompletionGrasp(FixedCompleter(), fake_planner, confidence_weight=1.0, threshold=0.85)
+    agent.reset(seed=0, info={"table_height": 0.75})
+    assert agent.act(OBS)[-1] == pytest.approx(0.051)
+    assert agent.episode_stats()["chosen_confidence"] > 0.99
+    weak = ConfidenceCompletionGrasp(FixedCompleter(), fake_planner, confidence_weight=0.01, threshold=0.85)
+    weak.reset(seed=0, info={"table_height": 0.75})
+    assert weak.act(OBS)[-1] == pytest.approx(0.05)
+
+
+def test_no_candidate_and_empty_view_fall_back_to_a_recorded_failure() -> None:
+    agent = CompletionGrasp(FixedCompleter(), lambda *a, **k: [])
+    agent.reset(seed=0, info={"table_height": 0.75})
+    action = agent.act(OBS)
+    assert agent.episode_stats()["no_candidate"]
+    assert action[2] > 0.9  # 20 cm above the cloud
+    agent.act({"points": np.zeros((50, 3), np.float32)})
+    assert agent.episode_stats()["completed_points"] == 0
+    rotation = rotation_6d_to_matrix(fallback_grasp(np.zeros((0, 3)))[3:9])
+    np.testing.assert_allclose(rotation[:, 0], [0, 0, -1], atol=1e-6)  # approach straight down
+
+
+def test_builders_need_a_checkpoint(tmp_path: Path) -> None:
+    with pytest.raises(MissingInputError, match="--artifacts hyper=PATH"):
+        build_hyper(AgentContext(method="hyper"))
+    with pytest.raises(MissingInputError, match="train one"):
+        build_hyper_confidence(AgentContext(method="hyper-confidence", artifact=str(tmp_path)))

@@ -1,0 +1,189 @@
+"""The synthetic concept–context dataset: its design, rendering, reproducibility and resume."""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from kdpe_gym.errors import InputError
+from kdpe_gym.retrieval import commands
+from kdpe_gym.retrieval.datasets import dataset_statistics, load_conconchi
+from kdpe_gym.retrieval.synthetic import (
+    SyntheticConfig,
+    default_dataset_root,
+    generate_dataset,
+    is_complete,
+    load_training_pairs,
+    plan_dataset,
+)
+from kdpe_gym.retrieval.synthetic.concepts import ROLES, design_concepts
+from kdpe_gym.retrieval.synthetic.contexts import KINDS, evaluation_contexts, training_contexts
+from kdpe_gym.retrieval.synthetic.rendition import FILTERS, apply
+
+TINY = SyntheticConfig(
+    seed=3,
+    concepts=4,
+    chimeras=1,
+    images_per_query=1,
+    support_images=2,
+    image_size=48,
+    pairs_per_context=2,
+    triples_per_context=1,
+    negative_images=2,
+    contexts_per_kind=2,
+    training_concepts=3,
+    training_chimeras=1,
+    training_pairs=4,
+)
+
+
+def _digest(root: Path) -> dict[str, str]:
+    return {
+        str(path.relative_to(root)): hashlib.sha256(path.read_bytes()).hexdigest()
+        for path in sorted(root.rglob("*"))
+        if path.is_file()
+    }
+
+
+@pytest.fixture(scope="module")
+def tiny_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return generate_dataset(tmp_path_factory.mktemp("synthetic") / "ds", TINY, progress=False)
+
+
+def test_default_plan_meets_the_issue_targets() -> None:
+    plan = plan_dataset(SyntheticConfig())
+    assert len(plan.concepts) == 20 and sum(c.chimeric for c in plan.concepts) == 6
+    queries = [row for row in plan.rows if not row.negative]
+    pool = {name for row in plan.rows for name in row.gts}
+    assert 900 <= len(queries) <= 1100
+    assert 2800 <= len(pool) <= 3300
+    contexts = {row.context.key for row in queries if row.context is not None}
+    assert len(contexts) >= 60
+    assert {row.context.kind for row in queries if row.context is not None} == set(KINDS)
+    arities = {len(row.concept_ids) for row in queries}
+    assert arities == {1, 2, 3}
+    # the grid is not biased: every single-concept context applies to 16 of the 20 concepts
+    per_context: dict[str, set[int]] = {}
+    for row in queries:
+        if len(row.concept_ids) == 1:
+            per_context.setdefault(row.context.key, set()).update(row.concept_ids)
+    assert {len(ids) for ids in per_context.values()} == {16}
+    assert len(evaluation_contexts()) == 62
+
+
+def test_training_set_is_disjoint_from_the_test_split() -> None:
+    plan = plan_dataset(SyntheticConfig())
+    test_names = {c.name for c in plan.concepts}
+    training_names = {name for pair in plan.training for name in pair.concepts}
+    assert training_names and not training_names & test_names
+    test_labels = {c.label for c in evaluation_contexts()}
+    assert not test_labels & {c.label for c in training_contexts()}
+    assert {pair.context for pair in plan.training} <= {c.label for c in training_contexts()}
+    assert all("*" not in pair.caption for pair in plan.training)
+    assert len(plan.training) == 1200
+
+
+def test_chimeras_combine_two_categories() -> None:
+    concepts = design_concepts(np.random.default_rng(0), 12, 6, set())
+    chimeras = [c for c in concepts if c.chimeric]
+    assert len(chimeras) == 6
+    for concept in chimeras:
+        first, second = concept.categories
+        assert first != second
+        assert concept.part("body").source_category == first
+        assert concept.part("top").source_category == second
+        coarse, discriminative, rich = concept.descriptions()
+        assert coarse == "a toy" and second in discriminative
+    for concept in concepts:
+        coarse, discriminative, rich = concept.descriptions()
+        assert concept.part("body").colour in discriminative
+        for role in ROLES:
+            assert concept.part(role).noun in rich
+    assert len({c.name for c in concepts}) == 12
+
+
+def test_tiny_dataset_loads_in_the_conconchi_layout(tiny_root: Path) -> None:
+    dataset = load_conconchi(tiny_root)
+    assert len(dataset.concepts) == 4 and sum(c.chimeric for c in dataset.concepts) == 1
+    assert all(len(files) == 2 for files in dataset.support)
+    stats = dataset_statistics(dataset)
+    assert stats.multi_concept_queries == 5  # 2 transplant + 2 next-to + 1 between
+    assert stats.pool_size == stats.queries + 2  # one image per query, two negatives
+    assert {len(q.concept_ids) for q in dataset.queries} == {1, 2, 3}
+    with Image.open(dataset.pool_paths[0]) as image:
+        assert image.size == (48, 48) and image.mode == "RGB"
+    manifest = json.loads((tiny_root / "kdpe_gym_synthetic.json").read_text())
+    assert manifest["complete"] and manifest["statistics"]["queries"] == stats.queries
+    grayscale = [q for q in dataset.queries if q.text == "a grayscale photo of *"]
+    pixels = np.asarray(Image.open(dataset.pool_paths[grayscale[0].ground_truth[0]]))
+    assert np.array_equal(pixels[..., 0], pixels[..., 1])
+    pairs = load_training_pairs(tiny_root)
+    assert len(pairs) == 4 and all(p.path.is_file() and "*" not in p.caption for p in pairs)
+
+
+def test_same_seed_same_bytes_and_resume(tiny_root: Path, tmp_path: Path) -> None:
+    again = generate_dataset(tmp_path / "again", TINY, progress=False)
+    expected = _digest(tiny_root)
+    assert _digest(again) == expected
+    # interrupt: lose some images, the annotations and the completion flag, then resume
+    images = sorted((again / "data" / "images").glob("*.png"))
+    for path in images[::3]:
+        path.unlink()
+    (again / "data" / "annotations" / "test.json").unlink()
+    manifest = again / "kdpe_gym_synthetic.json"
+    manifest.write_text(json.dumps(json.loads(manifest.read_text()) | {"complete": False}))
+    assert not is_complete(again)
+    generate_dataset(again, TINY, resume=True, progress=False)
+    assert _digest(again) == expected
+
+
+def test_existing_folders_are_protected(tiny_root: Path, tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="--resume"):
+        generate_dataset(tiny_root, TINY, progress=False)
+    with pytest.raises(InputError, match="another configuration"):
+        generate_dataset(tiny_root, replace(TINY, seed=4), resume=True, progress=False)
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("keep me")
+    with pytest.raises(InputError, match="refusing"):
+        generate_dataset(foreign, TINY, overwrite=True, progress=False)
+    assert (foreign / "notes.txt").is_file()
+    parser = argparse.ArgumentParser()
+    commands.register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["retrieval-data", "--out", str(tiny_root), "--quiet"])
+    assert args.func(args) == 2  # one line on stderr, exit status 2
+
+
+def test_bad_configs_are_refused() -> None:
+    with pytest.raises(InputError, match="chimeras"):
+        SyntheticConfig(concepts=4, chimeras=5)
+    with pytest.raises(InputError, match="image_size"):
+        SyntheticConfig(image_size=8)
+    with pytest.raises(InputError, match="coverage"):
+        SyntheticConfig(coverage=0.0)
+
+
+def test_default_root_is_overridable(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch.setenv("KDPE_GYM_RETRIEVAL_ROOT", str(tmp_path / "here"))
+    assert default_dataset_root() == tmp_path / "here"
+    monkeypatch.delenv("KDPE_GYM_RETRIEVAL_ROOT")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    assert default_dataset_root() == tmp_path / "cache" / "kdpe_gym" / "retrieval" / "synthetic-v0"
+
+
+def test_rendition_filters_keep_shape_and_type() -> None:
+    image = np.random.default_rng(0).integers(0, 256, size=(40, 40, 3), dtype=np.uint8)
+    for name in FILTERS:
+        out = apply(name, image)
+        assert out.shape == image.shape and out.dtype == np.uint8
+        assert np.array_equal(out, apply(name, image))
+    assert not np.array_equal(apply("blur", image), image)
+    with pytest.raises(ValueError, match="unknown rendition"):
+        apply("watercolour", image)
