@@ -123,9 +123,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument(
-        "--splits", nargs="+", default=["train", "holdout_views", "holdout_models"]
-    )
+    parser.add_argument("--splits", nargs="+", default=["train", "holdout_views", "holdout_models"])
     parser.add_argument("--methods", nargs="+", default=["oracle", "partial"])
     parser.add_argument("--objects", default="procedural")
     parser.add_argument("--out", type=Path, default=Path("runs/grasping_bench"))
@@ -147,9 +145,7 @@ def main() -> None:
     tasks = []
     for split in args.splits:
         todo = [
-            s
-            for s in range(args.episodes)
-            if any((m, split, s) not in done for m in args.methods)
+            s for s in range(args.episodes) if any((m, split, s) not in done for m in args.methods)
         ]
         for i in range(0, len(todo), args.chunk):
             tasks.append((split, args.objects, todo[i : i + args.chunk], tuple(args.methods)))

@@ -49,8 +49,9 @@ class MainJobSettings:
     train_seeds: tuple[int, ...] = ()
     """Training seeds per dataset (several: one checkpoint each, one column, its spread in the
     report); empty: the preset's seed, one checkpoint."""
-    mh_horizon: bool = False
-    """Evaluate the mh policy at the thesis' mh horizon when ``max_steps`` is not given."""
+    mh_horizon: bool = True
+    """Evaluate the mh policy at the thesis' mh horizon (Lift: 500) when ``max_steps`` is not
+    given; the ph policy keeps the task's ``quick_horizon``."""
 
     def horizon(self, quality: str) -> int:
         """The benchmark horizon of the ``quality`` policy: ``max_steps``, else the thesis' mh

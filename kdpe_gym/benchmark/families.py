@@ -28,12 +28,14 @@ class FamilySpec:
             ``report_plots``.
         default_methods: methods run when ``--methods`` is not given.
         env_kwargs: ``gym.make`` keyword arguments every env of the family gets in a benchmark.
+        videos: its envs render rollout videos (``render_mode="rgb_array"``) when asked.
     """
 
     name: str
     report_module: str
     default_methods: tuple[str, ...]
     env_kwargs: tuple[tuple[str, Any], ...] = ()
+    videos: bool = True
 
     def report(self) -> ModuleType:
         """The imported report module."""
@@ -55,7 +57,8 @@ FAMILY_SPECS: dict[str, FamilySpec] = {
     RETRIEVAL: FamilySpec(
         RETRIEVAL,
         "kdpe_gym.retrieval.report",
-        ("text-coarse", "text-discriminative", "text-rich", "image", "image-text"),
+        ("text-coarse", "text-discriminative", "text-rich", "image", "image-text", "token"),
+        videos=False,
     ),
 }
 """Every family by name."""

@@ -100,6 +100,15 @@ METHODS: dict[str, MethodSpec] = {
             description="lowest density (the outlier ablation)",
         ),
         MethodSpec(
+            "kdpe-dir",
+            "KDPE-Dir",
+            MANIPULATION,
+            _SELECTION,
+            min_population=2,
+            description="KDPE over the direction of the executed motion (removes the "
+            "displacement bias; beyond the thesis)",
+        ),
+        MethodSpec(
             "oracle",
             "Oracle",
             GRASPING,

@@ -57,14 +57,20 @@ def settings_text(config: BenchConfig, records: list[dict[str, Any]]) -> str:
         f"- episodes per cell: {config.episodes} (env seeds {config.base_seed}..."
         f"{config.base_seed + config.episodes - 1}, shared by every method)",
         f"- repeats of stochastic methods: {config.repeats}",
-        f"- population N: {config.population}; sampler: {config.sampler}; "
-        f"observations: {config.obs_mode}; variant: {config.variant}",
         f"- max steps per column: {horizon_text}; device: {config.device}, "
         f"{config.threads} torch threads",
         f"- episodes recorded: {len(records)} ({errors} with errors); "
         f"summed episode wall time {wall / 60:.1f} min",
         f"- machine: {platform.machine()}, {platform.system()}, torch {torch.__version__}",
     ]
+    if any(family_for_env(r["env_id"]) == "manipulation" for r in records):
+        lines.insert(
+            2,
+            f"- population N: {config.population}; sampler: {config.sampler}; "
+            f"observations: {config.obs_mode}; variant: {config.variant}",
+        )
+    if config.options:
+        lines.insert(2, "- options: " + ", ".join(f"{k}={v}" for k, v in config.options.items()))
     if config.artifacts:
         lines.insert(3, "- artifacts: " + ", ".join(f"{m}={p}" for m, p in config.artifacts))
     return "\n".join(lines)
@@ -76,7 +82,7 @@ def write_report(run_dir: str | Path) -> str:
     store = ResultStore(run_dir)
     config = store.config()
     import_plugins(config.plugins)
-    records = store.records()
+    records = [dict(r, column=r.get("column") or column_label(r)) for r in store.records()]
     if not records:
         raise InputError(f"{store.path} holds no records yet: run `kdpe-gym bench` first")
     run_dir = Path(run_dir)

@@ -31,6 +31,7 @@ import torch
 from kdpe_gym.benchmark.config import BenchConfig, CheckpointSpec
 from kdpe_gym.benchmark.episode_guard import EpisodeGuard
 from kdpe_gym.benchmark.families import family_for_env, family_spec
+from kdpe_gym.benchmark.manipulation_report import column_label
 from kdpe_gym.benchmark.methods import method_spec
 from kdpe_gym.benchmark.plan import EpisodeSpec
 from kdpe_gym.contracts.agent import Agent, AgentContext
@@ -44,6 +45,9 @@ def make_guarded_env(env_id: str, kwargs: dict[str, Any], plugins: tuple[str, ..
     from kdpe_gym.benchmark.methods import import_plugins
 
     import_plugins(plugins)
+    # gymnasium's passive checker keeps the last reset's data and fails every later step of an
+    # env whose reset once raised; the guard records such episodes, so the checker stays off.
+    kwargs = {"disable_env_checker": True, **kwargs}
     return EpisodeGuard(gym.make(env_id, **kwargs))
 
 
@@ -64,7 +68,7 @@ def env_kwargs(config: BenchConfig, spec: EpisodeSpec | None = None) -> dict[str
     max_steps = config.max_steps_for(column) if column else config.max_steps
     if max_steps is not None and "max_episode_steps" not in kwargs:  # a column's own wins
         kwargs["max_episode_steps"] = max_steps
-    if config.videos > 0:
+    if config.videos > 0 and family_spec(family).videos:
         kwargs["render_mode"] = "rgb_array"
     kwargs.update(config.env_kwargs)
     return kwargs
@@ -81,6 +85,8 @@ def registered_horizon(env_id: str) -> int | None:
 def video_path(run_dir: Path, spec: EpisodeSpec, config: BenchConfig) -> Path | None:
     """Where the episode's video goes, or ``None`` if it is not one of the recorded ones."""
     if spec.repeat != 0 or spec.episode >= config.videos:
+        return None
+    if not family_spec(family_for_env(spec.env_id)).videos:
         return None
     name = f"{spec.task}_{spec.quality}_{config.variant}_{spec.method}_ep{spec.episode:03d}.mp4"
     return run_dir / "videos" / name.replace("/", "-")
@@ -126,18 +132,28 @@ def _json_safe(value: Any) -> Any:
         return None
     if isinstance(value, str | int | float | bool) or value is None:
         return value
-    if isinstance(value, np.ndarray) and value.size <= 64:
+    if isinstance(value, np.ndarray) and value.size <= 4096:
         return [_json_safe(v) for v in value.tolist()]
-    if isinstance(value, list | tuple) and len(value) <= 64:
+    if isinstance(value, list | tuple):  # e.g. every decision's choice of a 700-step episode
         return [_json_safe(v) for v in value]
     if isinstance(value, dict):
         return {str(k): _json_safe(v) for k, v in value.items()}
     return None
 
 
+def _slot_row(space: gym.Space, batch: Any, b: int) -> Any:
+    """Slot ``b`` of a batched observation of ``space`` (any nesting of Dict / Tuple), copied:
+    vector envs reuse their buffers and agents keep past observations."""
+    if isinstance(space, gym.spaces.Dict):
+        return {key: _slot_row(sub, batch[key], b) for key, sub in space.spaces.items()}
+    if isinstance(space, gym.spaces.Tuple):
+        return tuple(_slot_row(sub, part, b) for sub, part in zip(space.spaces, batch, strict=True))
+    return copy.deepcopy(batch[b])
+
+
 def _unbatch(space: gym.Space, batch: Any, width: int) -> list[Any]:
-    """The per-slot observations of a batched one (copied: vector envs reuse buffers)."""
-    return [copy.deepcopy(row) for row in gym.vector.utils.iterate(space, batch)][:width]
+    """The per-slot observations of a batched one."""
+    return [_slot_row(space, batch, b) for b in range(width)]
 
 
 def run_group(
@@ -171,6 +187,7 @@ def run_group(
             assert spec is not None
             record = spec.to_dict()
             record.update(
+                column=column_label({**record, "variant": config.variant}),
                 variant=config.variant,
                 success=bool(info.get("success_any")) and not info.get("error"),
                 steps=int(info.get("steps") or 0),

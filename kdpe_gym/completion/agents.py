@@ -17,8 +17,11 @@ The agents see only the observation (and the table height from the reset ``info`
 geometry a robot knows). With the in-process ``env`` (``AgentContext.env``) they read the
 ground truth **only** to report the completion's Jaccard, Chamfer and F-score in
 :meth:`episode_stats`, after the grasp is chosen. When the planner finds nothing (too few
-points, nothing fits), the agent answers with :func:`fallback_grasp`, a grasp that the env
-records as a failure, and says so in ``episode_stats()["no_candidate"]``.
+points, nothing fits), the agent answers with the planner package's
+:func:`~kdpe_gym.grasping.agents.empty_grasp` (open, in empty air: the env records a miss), and
+says so in ``episode_stats()["no_candidate"]``. The planner's seed is derived from the episode
+seed as :class:`~kdpe_gym.grasping.agents.PartialViewGrasp` derives it; the completion's seed
+(sampler start points, dropout masks) is the episode seed.
 """
 
 from __future__ import annotations
@@ -44,18 +47,6 @@ def default_planner() -> Planner:
     from kdpe_gym.grasping.planner import plan_grasps
 
     return plan_grasps
-
-
-def fallback_grasp(points: np.ndarray) -> np.ndarray:
-    """A top-down, fully open grasp 20 cm above the cloud (or the origin): the env executes it
-    and records a miss, so a method that found no grasp scores a failure, never a crash."""
-    finite = points[np.all(np.isfinite(points), axis=1)] if len(points) else points
-    centre = finite.mean(axis=0) if len(finite) else np.zeros(3)
-    centre = centre + np.array([0.0, 0.0, 0.20])
-    # World-from-hand R with columns: approach (hand x) straight down, closing (hand y) along
-    # world x, hand z = x × y; the action holds its first two rows.
-    rotation = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])
-    return np.concatenate([centre, rotation[0], rotation[1], [0.085]]).astype(np.float32)
 
 
 def observed_points(observation: Mapping[str, Any]) -> np.ndarray:
@@ -93,13 +84,19 @@ class CompletionGrasp:
         self._seed = 0
         self._table_height: float | None = None
         self._stats: dict[str, Any] = {}
+        self._planner_seed = 0
+        self.last_completion: Completion | None = None
 
     def reset(self, seed: int | None = None, info: Mapping[str, Any] | None = None) -> None:
         """Start an episode: the completion's and the planner's seed is the episode's."""
         self._seed = int(seed or 0)
         info = dict(info or {})
-        self._table_height = float(info[DEFAULT_TABLE_HEIGHT_KEY]) if DEFAULT_TABLE_HEIGHT_KEY in info else None
+        self._planner_seed = int(np.random.SeedSequence([self._seed, 0, 14]).generate_state(1)[0])
+        self._table_height = (
+            float(info[DEFAULT_TABLE_HEIGHT_KEY]) if DEFAULT_TABLE_HEIGHT_KEY in info else None
+        )
         self._stats = {}
+        self.last_completion = None
 
     def rank(self, candidates: list, completion: Completion, cloud: np.ndarray) -> list:
         """The candidates in the order the agent tries them (the planner's, here)."""
@@ -111,26 +108,43 @@ class CompletionGrasp:
         partial = observed_points(observation)
         stats: dict[str, Any] = {"no_candidate": False}
         if len(partial) == 0:
-            self._stats = {**stats, "no_candidate": True, "completed_points": 0}
-            return fallback_grasp(partial)
+            self._stats = {**stats, "no_candidate": True, "planned": 0, "completed_points": 0}
+            return self._empty_grasp()
         completion = self.completer.complete(partial, seed=self._seed)
-        cloud = np.concatenate([completion.points, partial]) if self.merge_partial else completion.points
+        self.last_completion = completion
+        cloud = (
+            np.concatenate([completion.points, partial])
+            if self.merge_partial
+            else completion.points
+        )
         start = time.perf_counter()
-        candidates = self.planner(cloud, viewpoint=None, table_height=self._table_height, seed=self._seed) if len(cloud) else []
+        candidates = (
+            self.planner(
+                cloud, viewpoint=None, table_height=self._table_height, seed=self._planner_seed
+            )
+            if len(cloud)
+            else []
+        )
         ranked = self.rank(candidates, completion, cloud)
         stats["planning_seconds"] = time.perf_counter() - start
         stats["completion_seconds"] = completion.timings.get("total", 0.0)
         stats["completed_points"] = len(completion.points)
         stats["candidates"] = len(candidates)
+        stats["planned"] = int(bool(ranked))
         if completion.empty or not ranked:
             stats["no_candidate"] = True
-            action = fallback_grasp(partial)
+            action = self._empty_grasp()
         else:
             action = np.asarray(ranked[0].action(), dtype=np.float32)
             stats["chosen_confidence"] = _region_confidence(ranked[0], completion)
         stats.update(self._score_completion(completion))
         self._stats = stats
         return action
+
+    def _empty_grasp(self) -> np.ndarray:
+        from kdpe_gym.grasping.agents import empty_grasp
+
+        return empty_grasp() if self._table_height is None else empty_grasp(self._table_height)
 
     def _score_completion(self, completion: Completion) -> dict[str, float]:
         """Jaccard/Chamfer/F-score against the env's ground truth (privileged, reporting only)."""
@@ -174,24 +188,40 @@ class ConfidenceCompletionGrasp(CompletionGrasp):
 
     method = "completion-confidence"
 
-    def __init__(self, completer: Completer, planner: Planner | None = None, *, confidence_weight: float = 1.0, threshold: float | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        completer: Completer,
+        planner: Planner | None = None,
+        *,
+        confidence_weight: float = 1.0,
+        threshold: float | None = None,
+        **kwargs: Any,
+    ) -> None:
         super().__init__(completer, planner, **kwargs)
         self.confidence_weight = confidence_weight
         sampling = getattr(completer, "sampling", None)
-        self.threshold = threshold if threshold is not None else (sampling.threshold if sampling else 0.5)
+        self.threshold = (
+            threshold if threshold is not None else (sampling.threshold if sampling else 0.5)
+        )
 
     def confidence_bonus(self, candidate: Any, completion: Completion) -> float:
-        """``confidence_weight`` × the closing region's confidence rescaled from [τ, 1] to [0, 1]."""
+        """``confidence_weight`` × the closing region's confidence, rescaled from [τ, 1] to [0, 1]
+        (0 when the region holds no completed point)."""
         confidence = _region_confidence(candidate, completion)
         if confidence is None:
             return 0.0
         span = max(1e-6, 1.0 - self.threshold)
-        return self.confidence_weight * float(np.clip((confidence - self.threshold) / span, 0.0, 1.0))
+        return self.confidence_weight * float(
+            np.clip((confidence - self.threshold) / span, 0.0, 1.0)
+        )
 
     def rank(self, candidates: list, completion: Completion, cloud: np.ndarray) -> list:
         """Candidates by planner score plus the confidence bonus (ties keep the planner's order)."""
         del cloud
-        scored = [(c.score + self.confidence_bonus(c, completion), -i, c) for i, c in enumerate(candidates)]
+        scored = [
+            (c.score + self.confidence_bonus(c, completion), -i, c)
+            for i, c in enumerate(candidates)
+        ]
         return [c for _, _, c in sorted(scored, key=lambda t: (t[0], t[1]), reverse=True)]
 
 
@@ -199,11 +229,14 @@ def _completer(context: AgentContext, method: str) -> Completer:
     if not context.artifact:
         raise MissingInputError(
             f"method {context.method!r} needs a trained {method} checkpoint: pass "
-            f"--artifacts {context.method}=PATH (train one with `kdpe-gym train-completion --method {method}`)"
+            f"--artifacts {context.method}=PATH (train one with "
+            f"`kdpe-gym train-completion --method {method}`)"
         )
     completer = completer_from_checkpoint(context.artifact, dict(context.options))
     if completer.method != method:
-        raise MissingInputError(f"{context.artifact} holds a {completer.method} model, not {method}")
+        raise MissingInputError(
+            f"{context.artifact} holds a {completer.method} model, not {method}"
+        )
     return completer
 
 
@@ -213,7 +246,8 @@ def build_varley(context: AgentContext) -> CompletionGrasp:
 
 
 def build_usn(context: AgentContext) -> CompletionGrasp:
-    """USN completion (Monte-Carlo dropout mean) + planner (``context.artifact``: a usn checkpoint)."""
+    """USN completion (Monte-Carlo dropout mean) + planner (``context.artifact``: a usn
+    checkpoint)."""
     return CompletionGrasp(_completer(context, "usn"), env=context.env)
 
 
@@ -225,4 +259,6 @@ def build_hyper(context: AgentContext) -> CompletionGrasp:
 def build_hyper_confidence(context: AgentContext) -> ConfidenceCompletionGrasp:
     """As :func:`build_hyper`, candidates re-ranked by confidence (option ``confidence_weight``)."""
     weight = float(context.options.get("confidence_weight", 1.0))
-    return ConfidenceCompletionGrasp(_completer(context, "hyper"), env=context.env, confidence_weight=weight)
+    return ConfidenceCompletionGrasp(
+        _completer(context, "hyper"), env=context.env, confidence_weight=weight
+    )

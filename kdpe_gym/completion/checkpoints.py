@@ -2,7 +2,8 @@
 
 Layout::
 
-    completion.json        {"format_version", "method", "preset": CompletionPreset.to_json(), "step"}
+    completion.json        format_version, method, preset (CompletionPreset.to_json()), step,
+                           calibration (the voxel baselines' occupancy threshold)
     model.safetensors      the network's state dict
     training_state.pt      optimizer state and step, for ``--resume``
 
@@ -47,10 +48,16 @@ def new_model(preset: CompletionPreset) -> nn.Module:
 
 
 def save_checkpoint(
-    out: Path, model: nn.Module, preset: CompletionPreset, step: int, state: dict[str, Any] | None
+    out: Path,
+    model: nn.Module,
+    preset: CompletionPreset,
+    step: int,
+    state: dict[str, Any] | None,
+    calibration: dict[str, float] | None = None,
 ) -> None:
     """Write the checkpoint files atomically (each to a temporary file, then renamed); the
-    config is written last, so a folder with a config always has matching weights."""
+    config is written last, so a folder with a config always has matching weights.
+    ``calibration`` (e.g. the voxel baselines' ``voxel_threshold``) goes into the config."""
     out.mkdir(parents=True, exist_ok=True)
     weights_tmp = out / (WEIGHTS_FILE + ".tmp")
     save_file({k: v.detach().contiguous() for k, v in model.state_dict().items()}, str(weights_tmp))
@@ -59,7 +66,13 @@ def save_checkpoint(
         state_tmp = out / (STATE_FILE + ".tmp")
         torch.save(state, state_tmp)
         os.replace(state_tmp, out / STATE_FILE)
-    config = {"format_version": FORMAT_VERSION, "method": preset.method, "preset": preset.to_json(), "step": step}
+    config = {
+        "format_version": FORMAT_VERSION,
+        "method": preset.method,
+        "preset": preset.to_json(),
+        "step": step,
+        "calibration": dict(calibration or {}),
+    }
     config_tmp = out / (CONFIG_FILE + ".tmp")
     config_tmp.write_text(json.dumps(config, indent=2))
     os.replace(config_tmp, out / CONFIG_FILE)
@@ -76,7 +89,10 @@ def read_config(path: str | Path) -> dict[str, Any]:
         )
     config = json.loads(config_path.read_text())
     if config.get("format_version") != FORMAT_VERSION:
-        raise InputError(f"{path} has checkpoint format {config.get('format_version')}, expected {FORMAT_VERSION}")
+        raise InputError(
+            f"{path} has checkpoint format {config.get('format_version')}, "
+            f"expected {FORMAT_VERSION}"
+        )
     return config
 
 

@@ -1,5 +1,5 @@
 """``kdpe-gym`` sub-commands of shape completion: completion-data, train-completion,
-eval-completion.
+eval-completion, completion-figures, completion-report.
 
 Bad input raises :class:`~kdpe_gym.errors.InputError`, which the CLI prints as one line (exit 2);
 Ctrl-C keeps every finished shard or checkpoint and says how to resume (exit 130).
@@ -26,7 +26,10 @@ def _interruptible(handler):
         try:
             return handler(args)
         except KeyboardInterrupt:
-            print("interrupted: finished work is kept; rerun the same command with --resume", file=sys.stderr)
+            print(
+                "interrupted: finished work is kept; rerun the same command with --resume",
+                file=sys.stderr,
+            )
             return 130
 
     return run
@@ -47,12 +50,21 @@ def _completion_data(args: argparse.Namespace) -> int:
     from kdpe_gym.completion.data import DataPlan, generate_dataset
 
     plan = DataPlan(
-        {"train": args.train, "holdout_views": args.holdout_views, "holdout_models": args.holdout_models},
+        {
+            "train": args.train,
+            "holdout_views": args.holdout_views,
+            "holdout_models": args.holdout_models,
+        },
         seed=args.seed,
         shard_size=args.shard_size,
     )
     out = generate_dataset(
-        make_source(args), plan, args.out, resume=args.resume, overwrite=args.overwrite, progress=not args.quiet
+        make_source(args),
+        plan,
+        args.out,
+        resume=args.resume,
+        overwrite=args.overwrite,
+        progress=not args.quiet,
     )
     print(f"completion dataset complete: {out}")
     return 0
@@ -63,7 +75,11 @@ def _train_completion(args: argparse.Namespace) -> int:
     from kdpe_gym.completion.training import train_completion
 
     preset = get_preset(args.method, args.preset).with_overrides(
-        steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed, save_every=args.save_every
+        steps=args.steps,
+        batch_size=args.batch_size,
+        lr=args.lr,
+        seed=args.seed,
+        save_every=args.save_every,
     )
     result = train_completion(
         args.data,
@@ -73,6 +89,7 @@ def _train_completion(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
         progress=not args.quiet,
         threads=args.threads,
+        device=args.device,
     )
     print(f"checkpoint: {result.out} (step {result.step}, last loss {result.loss})")
     return 0
@@ -83,7 +100,9 @@ def _parse_models(text: str) -> list[tuple[str, str]]:
     for item in filter(None, (t.strip() for t in text.split(","))):
         name, sep, path = item.partition("=")
         if not sep or not path:
-            raise InputError(f"--models takes NAME=CHECKPOINT pairs separated by commas, got {item!r}")
+            raise InputError(
+                f"--models takes NAME=CHECKPOINT pairs separated by commas, got {item!r}"
+            )
         pairs.append((name, path))
     return pairs
 
@@ -100,8 +119,15 @@ def _eval_completion(args: argparse.Namespace) -> int:
     if args.partial:
         records += evaluate_on_dataset(None, args.data, splits, args.limit, progress=not args.quiet)
     for name, path in _parse_models(args.models):
-        completer = completer_from_checkpoint(path, {"sampler": args.sampler})
-        for record in evaluate_on_dataset(completer, args.data, splits, args.limit, args.frame, progress=not args.quiet):
+        options = {"sampler": args.sampler}
+        if args.start_points:
+            options["start_points"] = args.start_points
+        if args.output_points:
+            options["output_points"] = args.output_points
+        completer = completer_from_checkpoint(path, options)
+        for record in evaluate_on_dataset(
+            completer, args.data, splits, args.limit, args.frame, progress=not args.quiet
+        ):
             records.append({**record, "method": name})
     table = summary_table(records)
     print(table)
@@ -109,22 +135,55 @@ def _eval_completion(args: argparse.Namespace) -> int:
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = out.with_name(out.name + ".tmp")
-        tmp.write_text(json.dumps({"records": records, "table": table, "frame": args.frame}, indent=1))
+        tmp.write_text(
+            json.dumps({"records": records, "table": table, "frame": args.frame}, indent=1)
+        )
         os.replace(tmp, out)
     return 0
 
 
+def _completion_figures(args: argparse.Namespace) -> int:
+    from kdpe_gym.completion.figures import episode_figures
+
+    seeds = [int(s) for s in args.seeds.split(",") if s]
+    for path in episode_figures(
+        args.checkpoint, seeds, args.out, split=args.split, confidence=not args.plain
+    ):
+        print(path)
+    return 0
+
+
+def _completion_report(args: argparse.Namespace) -> int:
+    from kdpe_gym.completion.report import write_report
+
+    print(write_report(Path(args.run_dir)))
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add completion-data, train-completion and eval-completion."""
+    """Add completion-data, train-completion, eval-completion and completion-figures."""
     data = subparsers.add_parser(
         "completion-data", help="generate (partial, complete) cloud pairs for shape completion"
     )
     data.add_argument("--out", required=True, help="dataset folder")
-    data.add_argument("--source", choices=SOURCES, default="grasp-env", help="grasp env objects and camera, or trimesh primitives")
-    data.add_argument("--objects", default="procedural", help="grasp env object set (procedural, robosuite, a folder)")
+    data.add_argument(
+        "--source",
+        choices=SOURCES,
+        default="grasp-env",
+        help="grasp env objects and camera, or trimesh primitives",
+    )
+    data.add_argument(
+        "--objects",
+        default="procedural",
+        help="grasp env object set (procedural, robosuite, a folder)",
+    )
     data.add_argument("--train", type=int, default=800, help="samples of the train split")
-    data.add_argument("--holdout-views", type=int, default=100, help="samples of the holdout-views split")
-    data.add_argument("--holdout-models", type=int, default=100, help="samples of the holdout-models split")
+    data.add_argument(
+        "--holdout-views", type=int, default=100, help="samples of the holdout-views split"
+    )
+    data.add_argument(
+        "--holdout-models", type=int, default=100, help="samples of the holdout-models split"
+    )
     data.add_argument("--num-points", type=int, default=2048, help="partial points per sample")
     data.add_argument("--seed", type=int, default=0, help="base env seed")
     data.add_argument("--shard-size", type=int, default=64, help="samples per shard file")
@@ -145,6 +204,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--seed", type=int, help="override the preset's seed")
     train.add_argument("--save-every", type=int, help="steps between checkpoints")
     train.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    train.add_argument("--device", default="cpu", help="torch device of the network (cpu, cuda)")
     mode = train.add_mutually_exclusive_group()
     mode.add_argument("--resume", action="store_true", help="continue from the checkpoint in --out")
     mode.add_argument("--overwrite", action="store_true", help="start over in --out")
@@ -152,16 +212,55 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.set_defaults(func=_interruptible(_train_completion))
 
     evaluate = subparsers.add_parser(
-        "eval-completion", help="Jaccard / Chamfer / F-score of trained models per dataset split (Table 6.1)"
+        "eval-completion",
+        help="Jaccard / Chamfer / F-score of trained models per dataset split (Table 6.1)",
     )
     evaluate.add_argument("--data", required=True, help="a completion-data folder")
     evaluate.add_argument("--models", default="", help="NAME=CHECKPOINT pairs, comma-separated")
-    evaluate.add_argument("--partial", action="store_true", help="also score the partial cloud itself")
+    evaluate.add_argument(
+        "--partial", action="store_true", help="also score the partial cloud itself"
+    )
     evaluate.add_argument("--splits", default=",".join(SPLITS), help="comma-separated splits")
     evaluate.add_argument("--limit", type=int, help="samples per split (default: all)")
-    evaluate.add_argument("--frame", choices=("gt", "estimated"), default="gt", help="normalised frame given to the model")
-    evaluate.add_argument("--sampler", choices=("gradient", "grid"), default="gradient", help="HyperCompletion sampler")
+    evaluate.add_argument(
+        "--frame",
+        choices=("gt", "estimated"),
+        default="gt",
+        help="normalised frame given to the model",
+    )
+    evaluate.add_argument(
+        "--sampler",
+        choices=("gradient", "grid"),
+        default="gradient",
+        help="HyperCompletion sampler",
+    )
+    evaluate.add_argument("--start-points", type=int, help="HyperCompletion sampler start points")
+    evaluate.add_argument(
+        "--output-points", type=int, help="HyperCompletion output size (the thesis: 16384)"
+    )
     evaluate.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     evaluate.add_argument("--out", help="write records and table to this JSON file")
     evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
     evaluate.set_defaults(func=_interruptible(_eval_completion))
+
+    figures = subparsers.add_parser(
+        "completion-figures",
+        help="draw partial / completion / ground truth / grasp for a few episodes",
+    )
+    figures.add_argument("--checkpoint", required=True, help="a completion checkpoint")
+    figures.add_argument(
+        "--seeds", default="100000,100001,100002", help="comma-separated env seeds"
+    )
+    figures.add_argument("--split", default="holdout_models", choices=SPLITS)
+    figures.add_argument(
+        "--plain", action="store_true", help="planner order (no confidence re-ranking)"
+    )
+    figures.add_argument("--out", required=True, help="folder for the PNGs")
+    figures.set_defaults(func=_interruptible(_completion_figures))
+
+    report = subparsers.add_parser(
+        "completion-report",
+        help="Table 6.1 and grasp success from a `kdpe-gym bench` run on GraspPartialView",
+    )
+    report.add_argument("run_dir", help="the bench's --out folder (holds records.jsonl)")
+    report.set_defaults(func=_interruptible(_completion_report))

@@ -28,7 +28,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from kdpe_gym.completion.checkpoints import load_model
+from kdpe_gym.completion.checkpoints import load_model, read_config
 from kdpe_gym.completion.clouds import GRID_SIZE, grid_centers, occupancy_grid, resample_to
 from kdpe_gym.completion.frame import NormalisedFrame, estimate_frame_from_partial
 from kdpe_gym.completion.presets import CompletionPreset, SamplingConfig
@@ -67,7 +67,9 @@ class Completer(Protocol):
 
     method: str
 
-    def complete(self, partial: np.ndarray, seed: int = 0, frame: NormalisedFrame | None = None) -> Completion:
+    def complete(
+        self, partial: np.ndarray, seed: int = 0, frame: NormalisedFrame | None = None
+    ) -> Completion:
         """The completion of ``partial`` (N, 3), world frame."""
         ...
 
@@ -85,14 +87,20 @@ class _FrameRefiningCompleter:
     frame_refinements = 1
     input_points = 2048
 
-    def _complete_in(self, partial_normalised: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, dict[str, float]]:
+    def _complete_in(
+        self, partial_normalised: np.ndarray, seed: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, dict[str, float]]:
         raise NotImplementedError
 
-    def complete(self, partial: np.ndarray, seed: int = 0, frame: NormalisedFrame | None = None) -> Completion:
+    def complete(
+        self, partial: np.ndarray, seed: int = 0, frame: NormalisedFrame | None = None
+    ) -> Completion:
         """The completion of ``partial`` (N, 3), world frame (see the module docstring)."""
         partial = np.asarray(partial, dtype=np.float32)
         if partial.ndim != 2 or partial.shape[1] != 3 or len(partial) == 0:
-            raise InputError(f"a completer needs a non-empty (N, 3) cloud, got shape {partial.shape}")
+            raise InputError(
+                f"a completer needs a non-empty (N, 3) cloud, got shape {partial.shape}"
+            )
         if not np.all(np.isfinite(partial)):
             raise InputError("the partial cloud holds NaN or infinite coordinates")
         partial = resample_to(partial, self.input_points)
@@ -101,7 +109,9 @@ class _FrameRefiningCompleter:
         current = frame if frame is not None else estimate_frame_from_partial(partial)
         timings: dict[str, float] = {}
         for round_index in range(rounds):
-            normalised, confidence, uncertainty, stage = self._complete_in(current.to_normalised(partial), seed)
+            normalised, confidence, uncertainty, stage = self._complete_in(
+                current.to_normalised(partial), seed
+            )
             for key, value in stage.items():
                 timings[key] = timings.get(key, 0.0) + value
             if round_index + 1 < rounds and len(normalised) >= 8:
@@ -141,18 +151,27 @@ class HyperCompleter(_FrameRefiningCompleter):
         start = time.perf_counter()
         with torch.no_grad():
             feature = self.model.encode(torch.from_numpy(partial_normalised).unsqueeze(0))
-            layers = [tuple(t.detach() for t in layer) for layer in self.model.implicit_weights(feature)]
+            layers = [
+                tuple(t.detach() for t in layer) for layer in self.model.implicit_weights(feature)
+            ]
         encoded = time.perf_counter()
 
         def logits(points: torch.Tensor) -> torch.Tensor:
             return self.model.logits(layers, points.unsqueeze(0)).squeeze(0)
 
         if self.sampler == "gradient":
-            cloud = gradient_sampling(logits, self.sampling, torch.Generator().manual_seed(int(seed)))
+            cloud = gradient_sampling(
+                logits, self.sampling, torch.Generator().manual_seed(int(seed))
+            )
         else:
             cloud = grid_sampling(logits, self.sampling, self.grid_resolution)
         done = time.perf_counter()
-        return cloud.points, cloud.confidence, None, {"encode": encoded - start, "sample": done - encoded}
+        return (
+            cloud.points,
+            cloud.confidence,
+            None,
+            {"encode": encoded - start, "sample": done - encoded},
+        )
 
 
 class VoxelCompleter(_FrameRefiningCompleter):
@@ -173,14 +192,19 @@ class VoxelCompleter(_FrameRefiningCompleter):
         self.threshold, self.output, self.frame_refinements = threshold, output, frame_refinements
         self._centers = grid_centers(GRID_SIZE)
 
-    def probabilities(self, partial_normalised: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    def probabilities(
+        self, partial_normalised: np.ndarray, seed: int
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Mean and standard deviation (40³ each) of the occupancy probability over the
         model's passes (one for a deterministic model)."""
         grid = torch.from_numpy(occupancy_grid(partial_normalised).astype(np.float32))[None, None]
         generator = torch.Generator().manual_seed(int(seed))
         with torch.no_grad():
             passes = torch.stack(
-                [torch.sigmoid(self.model(grid, generator=generator))[0] for _ in range(self.samples)]
+                [
+                    torch.sigmoid(self.model(grid, generator=generator))[0]
+                    for _ in range(self.samples)
+                ]
             )
         return passes.mean(0).numpy(), passes.std(0, correction=0).numpy()
 
@@ -220,19 +244,29 @@ class VoxelCompleter(_FrameRefiningCompleter):
 def completer_from_checkpoint(path: str | Path, options: dict | None = None) -> Completer:
     """The completer of the trained model at ``path``; ``options`` may set ``sampler``,
     ``frame_refinements``, ``voxel_output``, ``threshold``, ``mc_samples`` and the sampling
-    fields (``start_points``, ``iterations``, ``output_points``)."""
+    fields (``start_points``, ``iterations``, ``output_points``). A voxel checkpoint's
+    calibrated ``voxel_threshold`` is the default of that option."""
     options = dict(options or {})
     model, preset, _ = load_model(path)
+    calibration = read_config(path).get("calibration", {})
+    if "voxel_threshold" in calibration:
+        options.setdefault("voxel_threshold", calibration["voxel_threshold"])
     return completer_for(model, preset, options)
 
 
-def completer_for(model: nn.Module, preset: CompletionPreset, options: dict | None = None) -> Completer:
+def completer_for(
+    model: nn.Module, preset: CompletionPreset, options: dict | None = None
+) -> Completer:
     """The completer of a model and its preset (see :func:`completer_from_checkpoint`)."""
     options = dict(options or {})
     refinements = int(options.get("frame_refinements", 1))
     if preset.method == "hyper":
         sampling = preset.sampling
-        overrides = {k: options[k] for k in ("start_points", "iterations", "output_points", "threshold") if k in options}
+        overrides = {
+            k: options[k]
+            for k in ("start_points", "iterations", "output_points", "threshold")
+            if k in options
+        }
         if overrides:
             from dataclasses import replace
 

@@ -152,7 +152,9 @@ def generate_dataset(
         if overwrite:
             shutil.rmtree(out)
         elif not resume:
-            raise InputError(f"{out} exists; pass --resume to continue it or --overwrite to replace it")
+            raise InputError(
+                f"{out} exists; pass --resume to continue it or --overwrite to replace it"
+            )
     if resume and manifest_path.is_file():
         manifest = json.loads(manifest_path.read_text())
         for key in ("format_version", "source", "plan"):
@@ -167,8 +169,14 @@ def generate_dataset(
     _write_json_atomic(manifest_path, manifest)
     plan_shards = list(plan.shards())
     total = sum(len(seeds) for _, _, seeds in plan_shards)
-    done = sum(manifest["shards"][shard_name(s, i)]["samples"] for s, i, _ in plan_shards if shard_name(s, i) in manifest["shards"])
-    with tqdm(total=total, initial=done, desc="completion-data", unit="shape", disable=not progress) as bar:
+    done = sum(
+        manifest["shards"][shard_name(s, i)]["samples"]
+        for s, i, _ in plan_shards
+        if shard_name(s, i) in manifest["shards"]
+    )
+    with tqdm(
+        total=total, initial=done, desc="completion-data", unit="shape", disable=not progress
+    ) as bar:
         for split, index, seeds in plan_shards:
             name = shard_name(split, index)
             if name in manifest["shards"]:
@@ -183,7 +191,11 @@ def generate_dataset(
             metadata = {METADATA_KEY: json.dumps(info, sort_keys=True)}
             save_file(shard_arrays(samples, seeds), str(tmp), metadata=metadata)
             os.replace(tmp, path)
-            manifest["shards"][name] = {"split": split, "samples": len(seeds), "sha256": _sha256(path)}
+            manifest["shards"][name] = {
+                "split": split,
+                "samples": len(seeds),
+                "sha256": _sha256(path),
+            }
             _write_json_atomic(manifest_path, manifest)
     manifest["complete"] = True
     _write_json_atomic(manifest_path, manifest)
@@ -218,19 +230,28 @@ class CompletionDataset:
             )
         self.manifest = json.loads(manifest_path.read_text())
         if self.manifest.get("format_version") != FORMAT_VERSION:
-            raise InputError(f"{self.root} has format {self.manifest.get('format_version')}, expected {FORMAT_VERSION}")
+            raise InputError(
+                f"{self.root} has format {self.manifest.get('format_version')}, "
+                f"expected {FORMAT_VERSION}"
+            )
         if not self.manifest.get("complete"):
-            raise InputError(f"{self.root} is unfinished; rerun `kdpe-gym completion-data` with --resume")
+            raise InputError(
+                f"{self.root} is unfinished; rerun `kdpe-gym completion-data` with --resume"
+            )
         wanted = tuple(check_split(s) for s in (splits or SPLITS))
         self.refs: list[SampleRef] = []
         self._handles: dict[Path, Any] = {}
-        for name in sorted(self.manifest["shards"], key=lambda n: (SPLITS.index(n.split("-")[0]), n)):
+        for name in sorted(
+            self.manifest["shards"], key=lambda n: (SPLITS.index(n.split("-")[0]), n)
+        ):
             entry = self.manifest["shards"][name]
             if entry["split"] not in wanted:
                 continue
             path = self.root / SHARD_DIR / name
             families = json.loads(self._open(path).metadata()[METADATA_KEY])["families"]
-            self.refs += [SampleRef(path, row, entry["split"], family) for row, family in enumerate(families)]
+            self.refs += [
+                SampleRef(path, row, entry["split"], family) for row, family in enumerate(families)
+            ]
 
     def _open(self, path: Path):
         if path not in self._handles:
@@ -245,7 +266,7 @@ class CompletionDataset:
     def __getitem__(self, index: int) -> dict[str, Any]:
         ref = self.refs[index]
         handle = self._open(ref.shard)
-        item: dict[str, Any] = {key: handle.get_slice(key)[ref.row] for key in handle.keys()}  # noqa: SIM118
+        item: dict[str, Any] = {key: handle.get_slice(key)[ref.row] for key in handle.keys()}
         item["split"], item["family"] = ref.split, ref.family
         return item
 
@@ -253,9 +274,13 @@ class CompletionDataset:
         """The normalised frame of sample ``index``."""
         item = self[index]
         center = item["frame_center"]
-        return NormalisedFrame((float(center[0]), float(center[1]), float(center[2])), float(item["frame_scale"]))
+        return NormalisedFrame(
+            (float(center[0]), float(center[1]), float(center[2])), float(item["frame_scale"])
+        )
 
-    def stack(self, indices: list[int] | np.ndarray, keys: tuple[str, ...] = ("partial", "complete")) -> dict[str, np.ndarray]:
+    def stack(
+        self, indices: list[int] | np.ndarray, keys: tuple[str, ...] = ("partial", "complete")
+    ) -> dict[str, np.ndarray]:
         """Arrays of ``keys`` for ``indices``, stacked along a new first axis."""
         items = [self[int(i)] for i in indices]
         return {key: np.stack([item[key] for item in items]) for key in keys}

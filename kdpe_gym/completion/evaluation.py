@@ -3,9 +3,10 @@
 For each sample of the chosen splits the model completes the partial cloud, in the
 ground-truth normalised frame (``frame="gt"``, the thesis' protocol: training and scoring both
 happen in the complete object's frame) or in the frame it estimates from the partial view
-alone (``frame="estimated"``, what a grasping agent can do), and the completion is scored against the ground truth in
-the ground-truth frame (:func:`~kdpe_gym.completion.metrics.completion_metrics`). The
-``partial`` baseline scores the observed cloud itself.
+alone (``frame="estimated"``, what a grasping agent can do), and the completion is scored
+against the ground truth in the ground-truth frame
+(:func:`~kdpe_gym.completion.metrics.completion_metrics`). The ``partial`` baseline scores the
+observed cloud itself.
 """
 
 from __future__ import annotations
@@ -61,7 +62,12 @@ def evaluate_on_dataset(
             metrics = (
                 completion_metrics(normalised, item["complete"])
                 if normalised is not None
-                else {"jaccard": 0.0, "chamfer_l1": float("nan"), "chamfer_l2": float("nan"), "f_score": 0.0}
+                else {
+                    "jaccard": 0.0,
+                    "chamfer_l1": float("nan"),
+                    "chamfer_l2": float("nan"),
+                    "f_score": 0.0,
+                }
             )
             records.append(
                 {
@@ -97,7 +103,8 @@ def summary_table(records: list[dict[str, Any]]) -> str:
         lines.append(
             f"| {method} | "
             + " | ".join(cells)
-            + f" | {np.mean(chamfer) if chamfer else float('nan'):.4f} | {np.mean([r['f_score'] for r in mine]):.3f}"
+            + f" | {np.mean(chamfer) if chamfer else float('nan'):.4f}"
+            + f" | {np.mean([r['f_score'] for r in mine]):.3f}"
             + f" | {np.median([r['completion_seconds'] for r in mine]):.3f} |"
         )
     return "\n".join(lines)

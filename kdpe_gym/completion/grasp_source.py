@@ -40,7 +40,11 @@ class GraspEnvSource:
         on ``--resume``)."""
         from kdpe_gym.envs.grasping.objects import object_set
 
-        return {"source": "grasp-env", "fingerprint": object_set(self.objects).fingerprint(), **self.__dict__}
+        return {
+            "source": "grasp-env",
+            "fingerprint": object_set(self.objects).fingerprint(),
+            **self.__dict__,
+        }
 
     def sample(self, split: str, seed: int) -> ShapeSample:
         """The pair the env shows for ``reset(seed=seed)`` in ``split``."""
@@ -51,10 +55,14 @@ class GraspEnvSource:
         check_split(split)
         objects = object_set(self.objects)
         model, view = sample_episode(objects, split, seed)
-        scene_view = render_view(objects, model, view, depth_noise=self.depth_noise, noise_seed=seed)
+        scene_view = render_view(
+            objects, model, view, depth_noise=self.depth_noise, noise_seed=seed
+        )
         env_frame = scene_view.normalised_frame()
         center = np.asarray(env_frame.center, dtype=np.float64)
-        frame = NormalisedFrame((float(center[0]), float(center[1]), float(center[2])), float(env_frame.scale))
+        frame = NormalisedFrame(
+            (float(center[0]), float(center[1]), float(center[2])), float(env_frame.scale)
+        )
         complete = scene_view.ground_truth_points(self.complete_points, seed=seed)
         return ShapeSample(
             partial=np.asarray(scene_view.points(self.num_points), dtype=np.float32),

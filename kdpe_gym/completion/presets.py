@@ -102,7 +102,9 @@ class CompletionPreset:
 
 MODEL_CONFIGS: dict[str, type] = {"hyper": HyperConfig, "varley": VarleyConfig, "usn": USNConfig}
 
-_CPU_SAMPLING = SamplingConfig(start_points=8192, iterations=20, lr=0.1, threshold=0.85, output_points=4096)
+_CPU_SAMPLING = SamplingConfig(
+    start_points=8192, iterations=20, lr=0.1, threshold=0.85, output_points=4096
+)
 
 PRESETS: dict[tuple[str, str], CompletionPreset] = {
     ("hyper", "paper"): CompletionPreset(

@@ -37,7 +37,14 @@ RECORD_INFO_KEYS: tuple[str, ...] = (
 )
 """Keys of the grasp env's final-step ``info`` kept in each record."""
 
-STAT_KEYS = ("jaccard", "chamfer_l1", "chamfer_l2", "f_score", "completion_seconds", "planning_seconds")
+STAT_KEYS = (
+    "jaccard",
+    "chamfer_l1",
+    "chamfer_l2",
+    "f_score",
+    "completion_seconds",
+    "planning_seconds",
+)
 
 THESIS_TABLE_6_1: dict[str, tuple[float, float, float]] = {
     "varley": (0.6205, 0.6143, 0.5632),
@@ -47,7 +54,11 @@ THESIS_TABLE_6_1: dict[str, tuple[float, float, float]] = {
 """Jaccard reported in the thesis (training views, holdout views, holdout models)."""
 
 METHOD_ORDER = ("oracle", "partial", "varley", "usn", "hyper", "hyper-confidence")
-SPLIT_LABELS = {"train": "training views", "holdout_views": "holdout views", "holdout_models": "holdout models"}
+SPLIT_LABELS = {
+    "train": "training views",
+    "holdout_views": "holdout views",
+    "holdout_models": "holdout models",
+}
 
 
 def _label(method: str) -> str:
@@ -91,29 +102,51 @@ def jaccard_table(records: list[dict[str, Any]]) -> str:
     for method in _methods(records):
         cells = []
         for split in splits:
-            values = _finite([r.get("jaccard") for r in records if r["method"] == method and record_split(r) == split])
-            cells.append(f"{np.mean(values):.4f} ± {np.std(values):.4f} (n={len(values)})" if values else "—")
+            values = _finite(
+                [
+                    r.get("jaccard")
+                    for r in records
+                    if r["method"] == method and record_split(r) == split
+                ]
+            )
+            cells.append(
+                f"{np.mean(values):.4f} ± {np.std(values):.4f} (n={len(values)})" if values else "—"
+            )
         if all(c == "—" for c in cells):
             continue
         thesis = THESIS_TABLE_6_1.get(method)
-        lines.append(f"| {_label(method)} | " + " | ".join(cells) + f" | {' / '.join(f'{v:.4f}' for v in thesis) if thesis else '—'} |")
+        lines.append(
+            f"| {_label(method)} | "
+            + " | ".join(cells)
+            + f" | {' / '.join(f'{v:.4f}' for v in thesis) if thesis else '—'} |"
+        )
     return "\n".join(lines)
 
 
 def success_table(records: list[dict[str, Any]]) -> str:
     """Grasp success % per method and split with 95 % Wilson intervals and counts."""
     records, splits = _valid(records), _splits(records)
-    lines = ["| Method | " + " | ".join(SPLIT_LABELS.get(s, s) for s in splits) + " | all |", "|---|" + "---:|" * (len(splits) + 1)]
+    lines = [
+        "| Method | " + " | ".join(SPLIT_LABELS.get(s, s) for s in splits) + " | all |",
+        "|---|" + "---:|" * (len(splits) + 1),
+    ]
     for method in _methods(records):
         cells = []
         for split in [*splits, None]:
-            group = [r for r in records if r["method"] == method and (split is None or record_split(r) == split)]
+            group = [
+                r
+                for r in records
+                if r["method"] == method and (split is None or record_split(r) == split)
+            ]
             wins = sum(_success(r) for r in group)
             if not group:
                 cells.append("—")
                 continue
             low, high = wilson_interval(wins, len(group))
-            cells.append(f"{100 * wins / len(group):.1f} [{100 * low:.0f}, {100 * high:.0f}] ({wins}/{len(group)})")
+            cells.append(
+                f"{100 * wins / len(group):.1f} [{100 * low:.0f}, {100 * high:.0f}] "
+                f"({wins}/{len(group)})"
+            )
         lines.append(f"| {_label(method)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -122,7 +155,8 @@ def quality_table(records: list[dict[str, Any]]) -> str:
     """Per method: Chamfer L1/L2, F-score@1 %, completion and planning time, outcomes."""
     records = _valid(records)
     lines = [
-        "| Method | Chamfer L1 | Chamfer L2 | F-score@1% | completion s (median) | planning s (median) | outcomes |",
+        "| Method | Chamfer L1 | Chamfer L2 | F-score@1% | completion s (median) "
+        "| planning s (median) | outcomes |",
         "|---|---:|---:|---:|---:|---:|---|",
     ]
     for method in _methods(records):
@@ -139,7 +173,8 @@ def quality_table(records: list[dict[str, Any]]) -> str:
             return f"{np.median(stats[key]):.3f}" if stats[key] else "—"
 
         lines.append(
-            f"| {_label(method)} | {mean('chamfer_l1')} | {mean('chamfer_l2')} | {mean('f_score', 3)} | "
+            f"| {_label(method)} | {mean('chamfer_l1')} | {mean('chamfer_l2')} | "
+            f"{mean('f_score', 3)} | "
             f"{median('completion_seconds')} | {median('planning_seconds')} | "
             + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items()))
             + " |"
@@ -183,7 +218,11 @@ def report_plots(records: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     for k, method in enumerate(methods):
         rates, lows, highs = [], [], []
         for family in families:
-            group = [r for r in records if r["method"] == method and str(r.get("family", "all")) == family]
+            group = [
+                r
+                for r in records
+                if r["method"] == method and str(r.get("family", "all")) == family
+            ]
             wins = sum(_success(r) for r in group)
             rate = wins / len(group) if group else math.nan
             low, high = wilson_interval(wins, len(group)) if group else (math.nan, math.nan)
@@ -204,15 +243,28 @@ def report_plots(records: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     written.append(path)
 
     splits = _splits(records)
-    with_jaccard = [m for m in methods if _finite([r.get("jaccard") for r in records if r["method"] == m])]
+    with_jaccard = [
+        m for m in methods if _finite([r.get("jaccard") for r in records if r["method"] == m])
+    ]
     fig, ax = plt.subplots(figsize=(6, 3.5))
     width = 0.8 / max(1, len(with_jaccard))
     for k, method in enumerate(with_jaccard):
         means = []
         for split in splits:
-            values = _finite([r.get("jaccard") for r in records if r["method"] == method and record_split(r) == split])
+            values = _finite(
+                [
+                    r.get("jaccard")
+                    for r in records
+                    if r["method"] == method and record_split(r) == split
+                ]
+            )
             means.append(np.mean(values) if values else math.nan)
-        ax.bar(np.arange(len(splits)) + (k - (len(with_jaccard) - 1) / 2) * width, means, width, label=_label(method))
+        ax.bar(
+            np.arange(len(splits)) + (k - (len(with_jaccard) - 1) / 2) * width,
+            means,
+            width,
+            label=_label(method),
+        )
     ax.set_xticks(np.arange(len(splits)), [SPLIT_LABELS.get(s, s) for s in splits])
     ax.set_ylabel("Jaccard (40³)")
     ax.set_ylim(0, 1)
@@ -224,3 +276,29 @@ def report_plots(records: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     plt.close(fig)
     written.append(path)
     return written
+
+
+def write_report(run_dir: Path) -> str:
+    """Rebuild ``completion_report.md`` and the plots in ``run_dir`` from its
+    ``records.jsonl`` (a ``kdpe-gym bench`` run); returns the Markdown."""
+    import json
+
+    from kdpe_gym.errors import MissingInputError
+
+    path = Path(run_dir) / "records.jsonl"
+    if not path.is_file():
+        raise MissingInputError(
+            f"no {path}: run `kdpe-gym bench --tasks GraspPartialView ...` first"
+        )
+    records = []
+    for line in path.read_text().splitlines():
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue  # a torn last line of an interrupted run
+    text = report_markdown(records)
+    report_plots(records, Path(run_dir))
+    tmp = Path(run_dir) / "completion_report.md.tmp"
+    tmp.write_text(text + "\n")
+    tmp.replace(Path(run_dir) / "completion_report.md")
+    return text

@@ -40,7 +40,9 @@ class SampledCloud:
         return len(self.points) == 0
 
 
-def _finish(points: list[torch.Tensor], confidence: list[torch.Tensor], output_points: int) -> SampledCloud:
+def _finish(
+    points: list[torch.Tensor], confidence: list[torch.Tensor], output_points: int
+) -> SampledCloud:
     if not points:
         return SampledCloud(np.zeros((0, 3), np.float32), np.zeros(0, np.float32), 0)
     cloud = torch.cat(points).numpy().astype(np.float32)

@@ -116,12 +116,20 @@ class PrimitiveSource:
         return (model // len(PRIMITIVE_FAMILIES)) % 4 == 3
 
     def _candidates(self, split: str) -> tuple[list[int], list[int]]:
-        models = [m for m in range(self.num_models) if self.is_holdout_model(m) == (split == "holdout_models")]
-        views = [v for v in range(self.views_per_model) if (v % 4 == 3) == (split == "holdout_views")]
+        models = [
+            m
+            for m in range(self.num_models)
+            if self.is_holdout_model(m) == (split == "holdout_models")
+        ]
+        views = [
+            v for v in range(self.views_per_model) if (v % 4 == 3) == (split == "holdout_views")
+        ]
         if split == "holdout_models":
             views = list(range(self.views_per_model))
         if not models or not views:
-            raise InputError(f"{self} has no (model, view) in split {split!r}: use more models or views")
+            raise InputError(
+                f"{self} has no (model, view) in split {split!r}: use more models or views"
+            )
         return models, views
 
     def mesh(self, model: int) -> tuple[trimesh.Trimesh, str]:
@@ -131,14 +139,20 @@ class PrimitiveSource:
         if family == "box":
             mesh = trimesh.creation.box(extents=rng.uniform([0.03, 0.04, 0.05], [0.07, 0.10, 0.14]))
         elif family == "cylinder":
-            mesh = trimesh.creation.cylinder(radius=rng.uniform(0.02, 0.035), height=rng.uniform(0.06, 0.15), sections=48)
+            mesh = trimesh.creation.cylinder(
+                radius=rng.uniform(0.02, 0.035), height=rng.uniform(0.06, 0.15), sections=48
+            )
         elif family == "capsule":
-            mesh = trimesh.creation.capsule(height=rng.uniform(0.04, 0.10), radius=rng.uniform(0.02, 0.035), count=[24, 24])
+            mesh = trimesh.creation.capsule(
+                height=rng.uniform(0.04, 0.10), radius=rng.uniform(0.02, 0.035), count=[24, 24]
+            )
         elif family == "ellipsoid":
             mesh = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
             mesh.apply_scale(rng.uniform([0.025, 0.03, 0.035], [0.04, 0.05, 0.07]))
         else:
-            mesh = trimesh.creation.cone(radius=rng.uniform(0.03, 0.04), height=rng.uniform(0.07, 0.14), sections=48)
+            mesh = trimesh.creation.cone(
+                radius=rng.uniform(0.03, 0.04), height=rng.uniform(0.07, 0.14), sections=48
+            )
         return mesh, family
 
     def sample(self, split: str, seed: int) -> ShapeSample:
@@ -171,5 +185,5 @@ class PrimitiveSource:
             model=model,
             view=view,
             family=family,
-            num_visible=int(len(visible)),
+            num_visible=len(visible),
         )

@@ -594,13 +594,9 @@ def load_episodes(root: str | Path) -> list[Episode]:
                 done=_column(part, DONE, np.bool_).reshape(-1),
                 info=info,
                 images=images,
-                sim_state=(
-                    _column(part, SIM_STATE, np.float64) if SIM_STATE in columns else None
-                ),
+                sim_state=(_column(part, SIM_STATE, np.float64) if SIM_STATE in columns else None),
                 delta_action=(
-                    _column(part, DELTA_ACTION, np.float64)
-                    if DELTA_ACTION in columns
-                    else None
+                    _column(part, DELTA_ACTION, np.float64) if DELTA_ACTION in columns else None
                 ),
             )
         )

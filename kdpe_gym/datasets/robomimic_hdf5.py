@@ -52,18 +52,18 @@ from kdpe_gym.contracts.observations import (
     image_key,
     split_robot_state,
 )
-from kdpe_gym.envs.controllers import robot_controller_config
-from kdpe_gym.errors import MissingInputError
 from kdpe_gym.datasets.lerobot_io import (
     LEROBOT_PARTS,
     DatasetError,
-    OutputExistsError,
     Episode,
     EpisodeInfo,
+    OutputExistsError,
     load_episodes,
     read_marker,
     write_dataset,
 )
+from kdpe_gym.envs.controllers import robot_controller_config
+from kdpe_gym.errors import MissingInputError
 from kdpe_gym.geometry.rotations import (
     axis_angle_to_matrix,
     matrix_to_axis_angle,

@@ -57,16 +57,16 @@ from kdpe_gym.contracts.observations import (
     image_key,
 )
 from kdpe_gym.envs.controllers import robot_controller_config
+from kdpe_gym.envs.fast_rotations import check_rotation_6d as _check_rotation_6d
+from kdpe_gym.envs.fast_rotations import rotation_6d_matrix, unit_quaternion_on_hemisphere
 from kdpe_gym.envs.global_rng import scoped_global_seed
 from kdpe_gym.envs.perturbation import ColorShift
 from kdpe_gym.envs.rendering import RenderSettings, ensure_offscreen_rendering_possible
 from kdpe_gym.errors import InputError
 from kdpe_gym.geometry.rotations import (
-    canonicalize_quaternion,
     matrix_to_quaternion,
     matrix_to_rotation_6d,
     quaternion_to_matrix,
-    rotation_6d_to_matrix,
 )
 from kdpe_gym.registry import TaskSpec, task_spec
 
@@ -74,17 +74,18 @@ ObsMode = Literal["low_dim", "image", "both"]
 ActionMode = Literal["abs_rot6d", "delta"]
 
 _POSITION, _ROTATION, _GRIPPER = arm_slices(ABSOLUTE_ACTION_LAYOUT.arms[0])
+_OSC_POSITION, _OSC_ROTATION, _OSC_GRIPPER = arm_slices(OSC_ACTION_LAYOUT.arms[0])
 # The end-effector quaternion is kept on the hemisphere of a top-down gripper (a half-turn about
 # x, xyzw (1, 0, 0, 0)). Its w is ≈ 0 there, so the plain w >= 0 rule would flip its sign
 # back and forth during every top-down grasp.
 EEF_QUAT_REFERENCE = np.array([1.0, 0.0, 0.0, 0.0])
 _NEVER = 10**9  # robosuite horizon: the time limit is Gymnasium's, robosuite never ends an episode
 _CONSTRUCTION_SEED = 0
-_INSTABILITY_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-)
+_INSTABILITY_WARNINGS = [
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+]
 
 
 class RobosuiteTaskEnv(gym.Env):
@@ -160,6 +161,7 @@ class RobosuiteTaskEnv(gym.Env):
             for name, observable in self._env._observables.items()
             if observable.modality == "object" and name in raw
         )
+        self._object_quat_keys = tuple(k for k in self._object_keys if k.endswith("quat"))
         self.observation_space = self._build_observation_space(raw)
         self.action_space = self._build_action_space()
 
@@ -350,13 +352,19 @@ class RobosuiteTaskEnv(gym.Env):
         if not np.all(np.isfinite(values)):
             bad = np.flatnonzero(~np.isfinite(values)).tolist()
             raise ValueError(f"action contains NaN or inf at indices {bad}; send finite values")
+        # np.minimum/np.maximum: the same values as np.clip on finite input, at a third of its
+        # dispatch cost (this runs at every step).
         if self.action_mode == "delta":
-            return np.clip(values, -1.0, 1.0)
-        position = np.clip(values[_POSITION], self._workspace_low, self._workspace_high)
-        rotation = rotation_6d_to_matrix(values[_ROTATION])
-        rotvec = self._rotation_vector(rotation)
-        gripper = np.clip(values[_GRIPPER], -1.0, 1.0)
-        return np.concatenate([position, rotvec, gripper])
+            return np.minimum(np.maximum(values, -1.0), 1.0)
+        command = np.empty(OSC_ACTION_LAYOUT.dim)
+        command[_OSC_POSITION] = np.minimum(
+            np.maximum(values[_POSITION], self._workspace_low), self._workspace_high
+        )
+        rot6d = values[_ROTATION]
+        _check_rotation_6d(rot6d)
+        command[_OSC_ROTATION] = self._rotation_vector(rotation_6d_matrix(rot6d))
+        command[_OSC_GRIPPER] = min(max(values[_GRIPPER][0], -1.0), 1.0)
+        return command
 
     @staticmethod
     def _rotation_vector(rotation: np.ndarray) -> np.ndarray:
@@ -374,15 +382,13 @@ class RobosuiteTaskEnv(gym.Env):
 
     def _observation(self, raw: dict[str, Any]) -> dict[str, np.ndarray]:
         canonical: dict[str, np.ndarray] = {
-            EEF_QUAT_KEY: canonicalize_quaternion(
-                np.asarray(raw[EEF_QUAT_KEY]), reference=EEF_QUAT_REFERENCE
-            )
+            EEF_QUAT_KEY: unit_quaternion_on_hemisphere(raw[EEF_QUAT_KEY], EEF_QUAT_REFERENCE)
         }
-        if self._use_object:
-            quat_keys = [key for key in self._object_keys if key.endswith("quat")]
-            if quat_keys:
-                stacked = canonicalize_quaternion(np.stack([raw[k] for k in quat_keys]))
-                canonical.update(zip(quat_keys, stacked, strict=True))
+        if self._use_object and self._object_quat_keys:
+            stacked = unit_quaternion_on_hemisphere(
+                np.stack([raw[k] for k in self._object_quat_keys])
+            )
+            canonical.update(zip(self._object_quat_keys, stacked, strict=True))
         obs: dict[str, np.ndarray] = {
             key: np.asarray(canonical.get(key, raw[key]), dtype=np.float32)
             for key in ROBOT_STATE_KEYS
@@ -513,12 +519,13 @@ class RobosuiteTaskEnv(gym.Env):
             raise RuntimeError("this environment was closed; make a new one")
 
     def _warning_counts(self) -> int:
-        warnings = self.sim.data._data.warning
-        return sum(int(warnings[w].number) for w in _INSTABILITY_WARNINGS)
+        return int(self._env.sim.data._data.warning.number[_INSTABILITY_WARNINGS].sum())
 
     def _instability(self, before: int) -> str | None:
-        data = self.sim.data
-        if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+        data = self._env.sim.data._data
+        # One sum per array: it is finite exactly when every entry is (a NaN or inf anywhere
+        # makes it NaN or inf), barring a finite state so large that its sum overflows.
+        if not np.isfinite(data.qpos.sum() + data.qvel.sum()):
             return "simulation unstable: NaN or inf in the state (qpos/qvel)"
         if self._warning_counts() > before:
             return "simulation unstable: MuJoCo reported a bad qpos/qvel/qacc and reset its data"

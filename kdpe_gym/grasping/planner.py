@@ -28,17 +28,21 @@ on a point cloud with a hand model and labels them antipodal; it has no maintain
    (at most 85 mm); it is re-checked with the distance the 2F-85's pads advance while closing
    from that opening to the points (up to 1.2 cm), and falls back to the fully open hand at
    the chosen placement when the narrowed one fails. On a partial cloud (a ``viewpoint`` is
-   given) the order is reversed: the fully open hand first (GPD's), as the hidden side of the
-   object may reach beyond the visible points, the narrowed one when the open one fails.
+   given) the fully open hand (GPD's) comes first, re-centred, then at the placement, then the
+   narrowed one: the hidden side of the object may reach beyond the visible points.
 7. **Antipodal label** with a 20° friction cone: the points of the closing region within 5 mm
-   of its two extreme sides whose normal is within 20° of the closing axis are viable contacts;
+   of its two extreme sides (disjoint bands, at most a third of the region's extent each; a
+   region thinner than two voxels has no sides) whose normal is within 20° of the closing axis
+   are viable contacts;
    ≥ 6 on both sides = antipodal (2), on one side = half (1), else 0. (The test ignores the
    normals' sign, which on a completed cloud is not trustworthy.)
 8. **Score** (documented in :class:`PlannerConfig`), higher is better:
    ``2·[antipodal] + w_antipodal·quality + w_centre·centring + w_gravity·max(0, −approach_z)
-   + w_depth·depth``: quality is the fraction of viable points among the side bands (mean of
-   both sides), centring ``1 − min(1, d / 5 cm)`` with ``d`` the distance from the grasp centre
-   to the cloud's centroid, depth the fingertips' depth as a fraction of the finger length.
+   + w_depth·depth + w_clearance·clearance`` (weights 1, 0.5, 0.5, 0.25, 0.5): quality is the
+   fraction of viable points among the side bands (mean of both sides), centring
+   ``1 − min(1, d / 5 cm)`` with ``d`` the distance from the grasp centre to the cloud's
+   centroid, depth the fingertips' depth as a fraction of the finger length, clearance
+   ``min(1, (85 mm − extent) / 20 mm)`` for the closing region's extent (room for error).
 
 Hand: the Robotiq 2F-85 of :data:`~kdpe_gym.envs.grasping.gripper.HAND` (GPD parameters:
 finger width 0.012, outer diameter 0.109, hand depth 0.045, hand height 0.022 m; palm
@@ -91,7 +95,7 @@ class PlannerConfig:
         table_margin: clearance kept above the table plane (metres).
         min_points: fewer finite input points → no candidates.
         max_candidates: at most this many candidates are returned (best first).
-        w_antipodal, w_centre, w_gravity, w_depth: score weights.
+        w_antipodal, w_centre, w_gravity, w_depth, w_clearance: score weights.
         hand: the hand's geometry.
     """
 
@@ -115,6 +119,7 @@ class PlannerConfig:
     w_centre: float = 0.5
     w_gravity: float = 0.5
     w_depth: float = 0.25
+    w_clearance: float = 0.5
     hand: HandGeometry = field(default_factory=lambda: HAND)
 
 
@@ -469,8 +474,9 @@ def _finish_candidate(
     inside = _closing_mask(q, offset, W, tip, hand)
     y_in = q[inside, 1]
     y0, y1 = float(y_in.min()), float(y_in.max())
-    narrowed = ((y0 + y1) / 2, min(W, (y1 - y0) + 2 * cfg.width_clearance))
-    options = [(offset, W), narrowed] if open_fully else [narrowed, (offset, W)]
+    mid = (y0 + y1) / 2
+    narrowed = (mid, min(W, (y1 - y0) + 2 * cfg.width_clearance))
+    options = [(mid, W), (offset, W), narrowed] if open_fully else [narrowed, (offset, W)]
     chosen = None
     for centre_y, width in options:
         # closing from `width` until the pads meet the points moves the tips forward by `adv`
@@ -492,8 +498,11 @@ def _finish_candidate(
     y_in = q[inside, 1]
     y0, y1 = float(y_in.min()), float(y_in.max())
     normals = cloud.normals[idx[inside]] @ rot  # hand frame
-    band_l = y_in <= y0 + cfg.contact_band
-    band_r = y_in >= y1 - cfg.contact_band
+    # the two sides' bands never share points: a sheet seen from one side is not antipodal
+    band = min(cfg.contact_band, (y1 - y0) / 3)
+    two_sided = (y1 - y0) >= 2 * cfg.voxel_size
+    band_l = (y_in <= y0 + band) & two_sided
+    band_r = (y_in >= y1 - band) & two_sided
     viable = np.abs(normals[:, 1]) >= cos_cone
     n_l = int(np.sum(band_l & viable))
     n_r = int(np.sum(band_r & viable))
@@ -509,12 +518,14 @@ def _finish_candidate(
     centring = 1.0 - min(1.0, dist / 0.05)
     gravity = max(0.0, -float(rot[2, 0]))
     depth = (tip - cfg.init_bite) / max(1e-9, hand.finger_depth - cfg.init_bite)
+    clearance = min(1.0, max(0.0, hand.max_width - (y1 - y0)) / 0.02)
     score = (
         2.0 * (label == 2)
         + cfg.w_antipodal * quality
         + cfg.w_centre * centring
         + cfg.w_gravity * gravity
         + cfg.w_depth * depth
+        + cfg.w_clearance * clearance
     )
     return (score, centre, rot.copy(), width, label, quality, centring, depth, (n_l, n_r), p_s)
 

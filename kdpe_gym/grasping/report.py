@@ -104,7 +104,9 @@ def success_table(records: list[dict[str, Any]]) -> str:
     ]
     for m in methods:
         cells = [cell_text(*tally.get((m, s), [0, 0])) for s in splits]
-        lines.append(f"| {_label(m)} | " + " | ".join(cells) + f" | {cell_text(*pooled[(m, 'all')])} |")
+        lines.append(
+            f"| {_label(m)} | " + " | ".join(cells) + f" | {cell_text(*pooled[(m, 'all')])} |"
+        )
     return "\n".join(lines)
 
 

@@ -38,6 +38,7 @@ from pathlib import Path
 
 import torch
 
+from kdpe_gym.contracts.features import ACTION, IMAGE_FEATURE_PREFIX, OBS_ENV_STATE, OBS_STATE
 from kdpe_gym.policies.normalization import widen_min_max
 from kdpe_gym.training.chunks import InMemoryChunks
 from kdpe_gym.training.presets import TrainingPreset
@@ -45,10 +46,10 @@ from kdpe_gym.training.presets import TrainingPreset
 STATE_FILE = "training_state.pt"
 RUN_FILE = "kdpe_training.json"
 BACKBONES = ("cnn", "transformer")
-STATE_KEY = "observation.state"
-ENV_STATE_KEY = "observation.environment_state"
-ACTION_KEY = "action"
-IMAGE_PREFIX = "observation.images."
+STATE_KEY = OBS_STATE
+ENV_STATE_KEY = OBS_ENV_STATE
+ACTION_KEY = ACTION
+IMAGE_PREFIX = IMAGE_FEATURE_PREFIX
 
 
 def dataset_meta(root: Path):

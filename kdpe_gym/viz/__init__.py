@@ -8,7 +8,8 @@ The Python API logs into any :class:`rerun.RecordingStream`, so it drops into yo
 - :func:`log_point_cloud` — a cloud with its colours or a per-point confidence;
 - :func:`log_grasps` — candidate grasps as gripper outlines, the chosen one highlighted;
 - :func:`replay_rollout` + :class:`RolloutLogger` — a policy rollout replayed from its seeds;
-- :func:`decision_png` / :func:`grasp_png` — the same pictures as static matplotlib PNGs.
+- :func:`decision_png` / :func:`grasp_png` / :func:`demos_png` — the same pictures as static
+  matplotlib PNGs.
 
 ``kdpe-gym view rollout|dataset`` (:mod:`kdpe_gym.viz.commands`) wraps them on the command line.
 """
@@ -32,7 +33,7 @@ from kdpe_gym.viz.population import (
 )
 from kdpe_gym.viz.recording import open_recording
 from kdpe_gym.viz.rollout import RolloutLogger, RolloutSettings, replay_rollout
-from kdpe_gym.viz.static import Panel, decision_png, grasp_png
+from kdpe_gym.viz.static import Panel, decision_png, demos_png, grasp_png
 
 __all__ = [
     "HandGeometry",
@@ -43,6 +44,7 @@ __all__ = [
     "ScoreScale",
     "bandwidth_grid",
     "decision_png",
+    "demos_png",
     "grasp_png",
     "gripper_outline",
     "log_decision_record",

@@ -263,9 +263,11 @@ def _dataset(args: argparse.Namespace) -> int:
         dataset_task,
         load_demo_tracks,
         log_demo_overlay,
-        log_scene_of_seed,
+        log_scene_cloud,
+        scene_cloud_of_seed,
     )
     from kdpe_gym.viz.recording import open_recording
+    from kdpe_gym.viz.static import demos_png
 
     for root in args.datasets:
         if not Path(root).exists():
@@ -305,8 +307,14 @@ def _dataset(args: argparse.Namespace) -> int:
         task = args.task or dataset_task(args.datasets[0])
         if task is None:
             raise InputError("--scene needs the task of the dataset: pass --task")
-        points = log_scene_of_seed(recording.stream, task, seed)
-        print(f"scene of {task} seed {seed}: {points} points")
+        cloud = scene_cloud_of_seed(task, seed)
+        log_scene_cloud(recording.stream, cloud)
+        print(f"scene of {task} seed {seed}: {len(cloud[0])} points")
+    else:
+        cloud = None
+    if args.png is not None:
+        demos_png(args.png, tracks, cloud)
+        print(f"wrote {args.png}")
     print(
         f"{len(tracks)} demonstrations: "
         + ", ".join(t.name for t in tracks[:8])
@@ -454,6 +462,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     dataset.add_argument("--task", help="task of the scene (default: the collection's)")
     dataset.add_argument("--max-episodes", type=int, default=60, help="refuse to draw more")
     dataset.add_argument("--no-animate", action="store_true", help="static paths only")
+    dataset.add_argument("--png", help="also draw the overlay as a static PNG")
     _add_output_flags(dataset)
     dataset.set_defaults(func=_with_env_defaults(_dataset))
 

@@ -190,15 +190,14 @@ def log_demo_overlay(
     rec.log("demos/info", rr.TextDocument(text, media_type="text/markdown"), static=True)
 
 
-def log_scene_of_seed(
-    rec: rr.RecordingStream,
+def scene_cloud_of_seed(
     task: str,
     seed: int,
     cameras: Sequence[str] = ("agentview", "frontview", "sideview"),
     size: tuple[int, int] = (128, 128),
-) -> int:
-    """Render the scene of ``task`` at ``seed`` (the demonstrations' start) as a static point
-    cloud at ``world/scene/cloud``; returns the number of points."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """The scene of ``task`` at ``seed`` (the demonstrations' start) as a point cloud:
+    (M, 3) points and (M, 3) uint8 colours, cropped to the task's workspace."""
     import gymnasium as gym
 
     import kdpe_gym  # noqa: F401  (registers the ids)
@@ -211,10 +210,11 @@ def log_scene_of_seed(
         raise InputError(f"cannot make the scene env {env_id!r}: {err}; pass --task") from err
     try:
         env.reset(seed=seed)
-        points, colors = scene_point_cloud(
-            capture_cameras(env, cameras, size), workspace_bounds(env)
-        )
+        return scene_point_cloud(capture_cameras(env, cameras, size), workspace_bounds(env))
     finally:
         env.close()
-    log_point_cloud(rec, "world/scene/cloud", points, colors, radius=0.003, static=True)
-    return int(points.shape[0])
+
+
+def log_scene_cloud(rec: rr.RecordingStream, cloud: tuple[np.ndarray, np.ndarray]) -> None:
+    """The scene cloud as a static ``world/scene/cloud``."""
+    log_point_cloud(rec, "world/scene/cloud", *cloud, radius=0.003, static=True)

@@ -140,7 +140,8 @@ class RolloutStep:
         env_step: the step number (0 is the state after ``reset``).
         eef_position: (3,) grip-site position; eef_rotation: (3, 3) its rotation.
         gripper: the gripper command about to run (-1 open … +1 closed; the last one at the end).
-        images: upright RGB frames of the image cameras.
+        images: captures of the image cameras (upright RGB, depth, intrinsics and pose; the
+            pose moves with a wrist camera).
         captures: RGB-D captures for the scene cloud (only at steps where one is due).
         decision: the decision taken at this step, if any.
         action: the action about to run (``None`` at the final step).
@@ -151,7 +152,7 @@ class RolloutStep:
     eef_position: np.ndarray
     eef_rotation: np.ndarray
     gripper: float
-    images: dict[str, np.ndarray]
+    images: list[CameraCapture]
     captures: list[CameraCapture]
     decision: DecisionCapture | None
     action: np.ndarray | None
@@ -308,7 +309,7 @@ def _step(
     image_size: tuple[int, int],
 ) -> RolloutStep:
     position, rotation = _eef_pose(env, observation)
-    images = {c.name: c.rgb for c in capture_cameras(env, image_cameras, image_size)}
+    images = capture_cameras(env, image_cameras, image_size)
     captures = capture_cameras(env, cloud_cameras, image_size) if cloud_cameras else []
     gripper = float(action[-1]) if action is not None else float("nan")
     return RolloutStep(
@@ -367,10 +368,9 @@ class RolloutLogger:
         self._path.append(np.asarray(step.eef_position, dtype=np.float64))
         grip = step.gripper if np.isfinite(step.gripper) else 0.0
         log_eef(rec, "world/eef", np.stack(self._path), step.eef_rotation, grip)
-        for name, image in step.images.items():
-            rec.log(f"world/cameras/{name}/image", rr.Image(image).compress(jpeg_quality=90))
-        for capture in step.captures:
-            self._log_camera(capture, image=capture.name not in step.images)
+        shown = {capture.name for capture in step.images}
+        for capture in [*step.images, *(c for c in step.captures if c.name not in shown)]:
+            self._log_camera(capture)
         if step.captures:
             self._cloud = scene_point_cloud(step.captures, self.bounds)
             log_point_cloud(rec, "world/scene/cloud", *self._cloud, radius=0.003)
@@ -379,7 +379,7 @@ class RolloutLogger:
         if step.decision is not None:
             self._log_decision(step.decision.view)
 
-    def _log_camera(self, capture: CameraCapture, image: bool) -> None:
+    def _log_camera(self, capture: CameraCapture) -> None:
         path = f"world/cameras/{capture.name}"
         height, width = capture.depth.shape
         rotation = capture.camera_to_world[:3, :3]
@@ -393,8 +393,7 @@ class RolloutLogger:
                 image_plane_distance=0.1,
             ),
         )
-        if image:
-            self.rec.log(f"{path}/image", rr.Image(capture.rgb).compress(jpeg_quality=90))
+        self.rec.log(f"{path}/image", rr.Image(capture.rgb).compress(jpeg_quality=90))
 
     def _log_decision(self, view: PopulationView) -> None:
         rec = self.rec

@@ -13,6 +13,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,6 +21,9 @@ from kdpe_gym.errors import InputError
 from kdpe_gym.viz.colors import CHOSEN_COLOR, ScoreScale
 from kdpe_gym.viz.logging import HandGeometry, gripper_outline
 from kdpe_gym.viz.population import PopulationView, trajectory_poses
+
+if TYPE_CHECKING:
+    from kdpe_gym.viz.dataset import DemoTrack
 
 MAX_CLOUD_POINTS = 6000
 
@@ -230,6 +234,42 @@ def grasp_png(
         if len(positions):
             stacked = np.concatenate([stacked, positions])
     low, high = stacked.min(axis=0) - 0.03, stacked.max(axis=0) + 0.03
+    _frame_box(ax, low, high)
+    ax.view_init(elev=elevation, azim=azimuth)
+    ax.legend(loc="upper left", fontsize=7)
+    return _save(fig, path)
+
+
+def demos_png(
+    path: str | Path,
+    tracks: Sequence[DemoTrack],
+    cloud: tuple[np.ndarray, np.ndarray] | None = None,
+    margin: float = 0.05,
+    elevation: float = 20.0,
+    azimuth: float = 35.0,
+) -> Path:
+    """Demonstrations overlaid: each end-effector path coloured by its skill tier (the
+    recording's colours), black dots where the gripper was commanded closed, the scene cloud."""
+    from kdpe_gym.viz.dataset import TIER_COLORS
+
+    if not tracks:
+        raise InputError("no demonstrations to draw")
+    fig, (ax,) = _figure(1, size=6.5)
+    stacked = np.concatenate([t.eef for t in tracks])
+    centre = (stacked.min(axis=0) + stacked.max(axis=0)) / 2
+    half = float(np.max(stacked.max(axis=0) - stacked.min(axis=0))) / 2 + margin
+    low, high = centre - half, centre + half
+    if cloud is not None and len(cloud[0]):
+        points, colors = cloud
+        inside = np.all((points >= low) & (points <= high), axis=1)
+        points, colors = _subsample(points[inside], colors[inside], MAX_CLOUD_POINTS)
+        ax.scatter(*points.T, c=colors / 255.0, s=1.5, alpha=0.3, depthshade=False)
+    for track in tracks:
+        color = np.array(TIER_COLORS.get(track.skill_tier, (150, 150, 150))) / 255
+        label = f"{track.dataset} #{track.episode_index} {track.operator} ({track.skill_tier})"
+        ax.plot(*track.eef.T, color=color, lw=1.8, label=label)
+        closed = track.target[track.grip > 0]
+        ax.scatter(*closed.T, color="black", s=2, depthshade=False)
     _frame_box(ax, low, high)
     ax.view_init(elev=elevation, azim=azimuth)
     ax.legend(loc="upper left", fontsize=7)

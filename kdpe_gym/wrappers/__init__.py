@@ -33,7 +33,16 @@ _EXPORTS: dict[str, str] = {
 }
 """Public name -> the module defining it."""
 
-__all__ = sorted(_EXPORTS)
+__all__ = [
+    "DPPolicy",
+    "DiffusionPopulationSampler",
+    "KDPEOODPolicy",
+    "KDPEPolicy",
+    "LayoutMismatchError",
+    "ObservationAdapter",
+    "SelectionPolicy",
+    "TrKDPEPolicy",
+]
 
 
 def __getattr__(name: str) -> Any:

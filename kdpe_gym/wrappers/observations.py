@@ -100,7 +100,9 @@ class ObservationAdapter:
                 parts = [self._source(observation, k, key) for k in ROBOT_STATE_KEYS]
                 value = np.concatenate([np.asarray(p, dtype=np.float32) for p in parts], axis=-1)
             elif key == OBS_ENV_STATE:
-                value = np.asarray(self._source(observation, OBJECT_KEY, key), np.float32)
+                # A copy: the policy keeps this frame in its history, and a caller may reuse
+                # the observation's buffer for the next step (vector envs and the benchmark do).
+                value = np.array(self._source(observation, OBJECT_KEY, key), np.float32)
             else:
                 source = image_source(key, observation)
                 if source is None:

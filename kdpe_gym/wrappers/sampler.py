@@ -26,12 +26,19 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import torch
 
+from kdpe_gym.contracts.features import (
+    ACTION,
+    IMAGE_FEATURE_PREFIX,
+    OBS_ENV_STATE,
+    OBS_IMAGES,
+    OBS_STATE,
+)
 from kdpe_gym.policies.checkpoints import resolve_checkpoint
 
-ACTION_KEY = "action"
-STATE_KEY = "observation.state"
-ENV_STATE_KEY = "observation.environment_state"
-IMAGE_PREFIX = "observation.images."
+ACTION_KEY = ACTION
+STATE_KEY = OBS_STATE
+ENV_STATE_KEY = OBS_ENV_STATE
+IMAGE_PREFIX = IMAGE_FEATURE_PREFIX
 SCHEDULERS = ("DDPM", "DDIM")
 POLICY_TYPES = ("diffusion", "diffusion_min_range", "diffusion_transformer")
 """Checkpoint types the sampler loads: LeRobot's UNet policy, and kdpe-gym's UNet with a
@@ -292,7 +299,7 @@ class DiffusionPopulationSampler:
         batch = self._normalized_observation(observation)
         image_keys = list(self.config.image_features)
         if image_keys:
-            batch["observation.images"] = torch.stack([batch[k] for k in image_keys], dim=-4)
+            batch[OBS_IMAGES] = torch.stack([batch[k] for k in image_keys], dim=-4)
         return self.policy.diffusion._prepare_global_conditioning(batch)
 
     @torch.no_grad()

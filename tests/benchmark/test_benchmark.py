@@ -395,7 +395,7 @@ def test_a_second_family_runs_through_the_same_runner(toy_reference, tmp_path):
     noisy = {r["repeat"]: r["abs_error"] for r in records if r["method"] == "toy-noisy"}
     assert len(set(noisy.values())) == 2  # repeats draw different noise
     report = write_report(_run_dir_of(config, tmp_path, records))
-    assert "| toy-hint | KDPEToyGuess" in report and "mean abs error" in report
+    assert f"| toy-hint | {TOY_GUESS} -" in report and "mean abs error" in report
 
 
 def _run_dir_of(config: BenchConfig, tmp_path: Path, records: list[dict]) -> Path:
@@ -450,10 +450,11 @@ def test_manipulation_reset_failures_and_nan_observations(tiny_checkpoint, tmp_p
     clean = _run(_config(tiny_checkpoint, **kwargs), tmp_path / "clean", **options)
     by_seed = lambda rs: {r["env_seed"]: r for r in rs}  # noqa: E731
     crash, nan, clean = by_seed(crash), by_seed(nan), by_seed(clean)
-    assert "scene-building failure" in crash[30]["error"] and crash[30]["steps"] == 0
+    for seed in (30, 33):  # multiples of 3 fail in reset
+        assert "scene-building failure" in crash[seed]["error"] and crash[seed]["steps"] == 0
     assert "nan" in nan[31]["error"].lower()
     keys = ("success", "steps", "choices", "score_chosen_mean", "error")
-    for seed in (31, 32, 33):
+    for seed in (31, 32):
         assert {k: crash[seed][k] for k in keys} == {k: clean[seed][k] for k in keys}
     for seed in (30, 32, 33):
         assert {k: nan[seed][k] for k in keys} == {k: clean[seed][k] for k in keys}

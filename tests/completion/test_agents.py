@@ -14,13 +14,12 @@ from kdpe_gym.completion.agents import (
     ConfidenceCompletionGrasp,
     build_hyper,
     build_hyper_confidence,
-    fallback_grasp,
 )
 from kdpe_gym.completion.completers import Completion
 from kdpe_gym.completion.frame import NormalisedFrame
 from kdpe_gym.contracts.agent import Agent, AgentContext
 from kdpe_gym.errors import MissingInputError
-from kdpe_gym.geometry import rotation_6d_to_matrix
+from kdpe_gym.grasping.agents import empty_grasp
 
 
 class FixedCompleter:
@@ -36,7 +35,13 @@ class FixedCompleter:
         points = np.stack([np.linspace(-0.05, 0.05, 100), np.zeros(100), np.full(100, 0.8)], 1)
         confidence = np.linspace(0.86, 1.0, 100).astype(np.float32)
         frame = NormalisedFrame((0.0, 0.0, 0.8), 0.1)
-        return Completion(points.astype(np.float32), frame.to_normalised(points), confidence, frame, {"total": 0.01})
+        return Completion(
+            points.astype(np.float32),
+            frame.to_normalised(points),
+            confidence,
+            frame,
+            {"total": 0.01},
+        )
 
 
 @dataclass
@@ -55,7 +60,14 @@ def fake_planner(points, viewpoint=None, table_height=None, seed=0):
     return [FakeCandidate(1.0, np.arange(0, 10), 0), FakeCandidate(0.9, np.arange(90, 100), 1)]
 
 
-OBS = {"points": np.concatenate([np.random.default_rng(0).normal(0, 0.02, (100, 3)) + [0, 0, 0.8], np.zeros((20, 3))]).astype(np.float32)}
+OBS = {
+    "points": np.concatenate(
+        [
+            np.random.default_rng(0).normal(0, 0.02, (100, 3)) + np.array([0, 0, 0.8]),
+            np.zeros((20, 3)),
+        ]
+    ).astype(np.float32)
+}
 
 
 def test_completion_grasp_plans_on_the_completion() -> None:
@@ -66,18 +78,24 @@ def test_completion_grasp_plans_on_the_completion() -> None:
     action = agent.act(OBS)
     assert action[-1] == pytest.approx(0.05) and completer.calls == [7]
     stats = agent.episode_stats()
-    assert stats["candidates"] == 2 and not stats["no_candidate"] and stats["completed_points"] == 100
+    assert (
+        stats["candidates"] == 2 and not stats["no_candidate"] and stats["completed_points"] == 100
+    )
     assert "jaccard" not in stats  # no env: no ground truth to score against
     predicted, state = agent.predict(OBS)
     assert np.array_equal(predicted, action) and state is None
 
 
 def test_confidence_variant_prefers_the_confident_closing_region() -> None:
-    agent = ConfidenceCompletionGrasp(FixedCompleter(), fake_planner, confidence_weight=1.0, threshold=0.85)
+    agent = ConfidenceCompletionGrasp(
+        FixedCompleter(), fake_planner, confidence_weight=1.0, threshold=0.85
+    )
     agent.reset(seed=0, info={"table_height": 0.75})
     assert agent.act(OBS)[-1] == pytest.approx(0.051)
     assert agent.episode_stats()["chosen_confidence"] > 0.99
-    weak = ConfidenceCompletionGrasp(FixedCompleter(), fake_planner, confidence_weight=0.01, threshold=0.85)
+    weak = ConfidenceCompletionGrasp(
+        FixedCompleter(), fake_planner, confidence_weight=0.01, threshold=0.85
+    )
     weak.reset(seed=0, info={"table_height": 0.75})
     assert weak.act(OBS)[-1] == pytest.approx(0.05)
 
@@ -87,11 +105,9 @@ def test_no_candidate_and_empty_view_fall_back_to_a_recorded_failure() -> None:
     agent.reset(seed=0, info={"table_height": 0.75})
     action = agent.act(OBS)
     assert agent.episode_stats()["no_candidate"]
-    assert action[2] > 0.9  # 20 cm above the cloud
+    assert np.array_equal(action, empty_grasp(0.75))
     agent.act({"points": np.zeros((50, 3), np.float32)})
-    assert agent.episode_stats()["completed_points"] == 0
-    rotation = rotation_6d_to_matrix(fallback_grasp(np.zeros((0, 3)))[3:9])
-    np.testing.assert_allclose(rotation[:, 0], [0, 0, -1], atol=1e-6)  # approach straight down
+    assert agent.episode_stats()["completed_points"] == 0 and agent.episode_stats()["planned"] == 0
 
 
 def test_builders_need_a_checkpoint(tmp_path: Path) -> None:

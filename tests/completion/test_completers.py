@@ -9,15 +9,14 @@ import pytest
 import torch
 
 from kdpe_gym.completion.checkpoints import new_model
+from kdpe_gym.completion.clouds import resample_to
 from kdpe_gym.completion.completers import HyperCompleter, VoxelCompleter, completer_for
 from kdpe_gym.completion.data import CompletionDataset
 from kdpe_gym.completion.evaluation import evaluate_on_dataset, summary_table
-from kdpe_gym.completion.clouds import resample_to
 from kdpe_gym.completion.frame import NormalisedFrame, estimate_frame_from_partial
 from kdpe_gym.completion.presets import SamplingConfig
 from kdpe_gym.errors import InputError
 from tests.completion.conftest import tiny_preset
-
 
 SAMPLING = SamplingConfig(start_points=4000, iterations=20, output_points=256)
 

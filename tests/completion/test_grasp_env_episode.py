@@ -35,21 +35,36 @@ def test_grasp_env_source_matches_what_the_env_shows() -> None:
 
 
 @pytest.mark.slow
-def test_completion_agents_run_an_episode_and_report_completion_metrics(tiny_dataset: Path, tmp_path: Path) -> None:
+def test_completion_agents_run_an_episode_and_report_completion_metrics(
+    tiny_dataset: Path, tmp_path: Path
+) -> None:
     checkpoints = {}
     for method in ("hyper", "varley"):
         preset = tiny_preset(method, 2).with_overrides(model=tiny_preset(method).model)
-        checkpoints[method] = train_completion(tiny_dataset, tmp_path / method, preset, progress=False).out
+        checkpoints[method] = train_completion(
+            tiny_dataset, tmp_path / method, preset, progress=False
+        ).out
     env = gym.make(ENV_ID, split="train", num_points=256)
     for builder, method in ((build_hyper_confidence, "hyper"), (build_varley, "varley")):
-        context = AgentContext(method=method, artifact=str(checkpoints[method]), options={"voxel_threshold": 0.3}, env=env)
+        context = AgentContext(
+            method=method,
+            artifact=str(checkpoints[method]),
+            options={"voxel_threshold": 0.3},
+            env=env,
+        )
         agent = builder(context)
         obs, info = env.reset(seed=3)
         agent.reset(seed=3, info=info)
         action = agent.act(obs)
         assert action.shape == (10,) and action.dtype == np.float32
         _, _, terminated, _, info = env.step(action)
-        assert terminated and info["outcome"] in ("success", "collision", "missed", "slipped", "unstable")
+        assert terminated and info["outcome"] in (
+            "success",
+            "collision",
+            "missed",
+            "slipped",
+            "unstable",
+        )
         stats = agent.episode_stats()
         assert {"completion_seconds", "completed_points", "no_candidate"} <= set(stats)
         if stats["completed_points"]:

@@ -7,7 +7,7 @@ import gymnasium as gym
 import pytest
 
 import kdpe_gym  # noqa: F401  (registers the ids)
-from kdpe_gym.registry import TASKS, env_table_markdown, register_envs, task_spec
+from kdpe_gym.registry import FAMILY_ENVS, TASKS, env_table_markdown, register_envs, task_spec
 
 EXPECTED_IDS = [
     f"kdpe_gym/{name}{suffix}"
@@ -43,10 +43,11 @@ def test_task_spec_lookup_by_name_robosuite_name_and_id() -> None:
 def test_markdown_table_lists_every_id_once() -> None:
     table = env_table_markdown()
     lines = table.splitlines()
-    assert len(lines) == 2 + 2 * len(TASKS)
+    assert len(lines) == 2 + 2 * len(TASKS) + len(FAMILY_ENVS)
     for env_id in EXPECTED_IDS:
         assert sum(f"`{env_id}`" in line for line in lines) == 1
-    assert "| `kdpe_gym/ToolHang-ColorShift-v0` | `ToolHang` | 700 | frame, tool |" in table
+    assert "| `kdpe_gym/ToolHang-ColorShift-v0` | manipulation | `ToolHang` | 700 / 700 | frame, tool |" in table
+    assert "| `kdpe_gym/GraspPartialView-v0` | grasping |" in table
 
 
 def test_workspace_boxes_are_well_formed() -> None:

@@ -6,14 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kdpe_gym.envs.grasping.objects import ObjectModel, _frustum, _finish, box_model, ModelInfo
+from kdpe_gym.envs.grasping.objects import ModelInfo, ObjectModel, _finish, _frustum, box_model
 from kdpe_gym.grasping import PlannerConfig, PlannerInputError, plan_grasps, voxelize
 
 TABLE = 0.8
 COS20 = np.cos(np.radians(20))
+FAST = PlannerConfig(num_samples=60)
+"""Fewer samples than the default 200 keep the tests quick; the search is the same."""
 
 
-def _on_table(model: ObjectModel, n: int = 8192, seed: int = 0) -> np.ndarray:
+def _on_table(model: ObjectModel, n: int = 4096, seed: int = 0) -> np.ndarray:
     pts = model.sample_surface(n, seed=seed)
     return pts + np.array([0.0, 0.0, TABLE - pts[:, 2].min()])
 
@@ -31,7 +33,7 @@ def cylinder_cloud() -> np.ndarray:
 
 
 def test_box_top_candidates_are_antipodal_across_its_side_faces(box_cloud) -> None:
-    cands = plan_grasps(box_cloud, table_height=TABLE)
+    cands = plan_grasps(box_cloud, table_height=TABLE, config=FAST)
     assert len(cands) >= 10
     scores = [c.score for c in cands]
     assert scores == sorted(scores, reverse=True)
@@ -49,7 +51,7 @@ def test_box_top_candidates_are_antipodal_across_its_side_faces(box_cloud) -> No
 
 
 def test_cylinder_top_candidates_close_across_its_axis(cylinder_cloud) -> None:
-    cands = plan_grasps(cylinder_cloud, table_height=TABLE)
+    cands = plan_grasps(cylinder_cloud, table_height=TABLE, config=FAST)
     assert cands
     for c in cands[:5]:
         assert c.antipodal == 2
@@ -62,21 +64,21 @@ def test_cylinder_top_candidates_close_across_its_axis(cylinder_cloud) -> None:
 def test_partial_box_cloud_from_a_camera(box_cloud) -> None:
     camera = np.array([0.0, -0.35, TABLE + 0.4])
     facing = box_cloud[(box_cloud[:, 1] < 0.0399) | (box_cloud[:, 2] > TABLE + 0.1199)]
-    cands = plan_grasps(facing, viewpoint=camera, table_height=TABLE)
+    cands = plan_grasps(facing, viewpoint=camera, table_height=TABLE, config=FAST)
     assert cands and cands[0].approach @ (facing.mean(0) - camera) > 0
 
 
 def test_table_plane_rejects_hands_below_it(box_cloud) -> None:
-    for c in plan_grasps(box_cloud, table_height=TABLE)[:20]:
+    for c in plan_grasps(box_cloud, table_height=TABLE, config=FAST)[:20]:
         assert c.approach[2] < 0.5  # nothing approaches from below the table
-    no_table = plan_grasps(box_cloud, table_height=None)
-    assert any(c.approach[2] > 0.5 for c in no_table) or len(no_table) > 0
+    no_table = plan_grasps(box_cloud, table_height=None, config=FAST)
+    assert any(c.approach[2] > 0.5 for c in no_table), "without a table, from below is fine"
 
 
 def test_closing_indices_point_into_the_input_cloud(box_cloud) -> None:
     cloud = box_cloud.copy()
     cloud[::97] = np.nan
-    cands = plan_grasps(cloud, table_height=TABLE)
+    cands = plan_grasps(cloud, table_height=TABLE, config=FAST)
     c = cands[0]
     idx = c.closing_indices
     assert len(idx) > 20 and np.all(np.isfinite(cloud[idx]))
@@ -90,8 +92,8 @@ def test_closing_indices_point_into_the_input_cloud(box_cloud) -> None:
 
 
 def test_deterministic_in_the_seed(box_cloud) -> None:
-    a = plan_grasps(box_cloud, table_height=TABLE, seed=3)
-    b = plan_grasps(box_cloud, table_height=TABLE, seed=3)
+    a = plan_grasps(box_cloud, table_height=TABLE, seed=3, config=FAST)
+    b = plan_grasps(box_cloud, table_height=TABLE, seed=3, config=FAST)
     assert [c.score for c in a] == [c.score for c in b]
     assert all(np.array_equal(x.centre, y.centre) for x, y in zip(a, b, strict=True))
 
@@ -113,7 +115,7 @@ def test_voxel_grid_averages_points() -> None:
     ],
 )
 def test_bad_clouds_give_no_candidates(cloud) -> None:
-    assert plan_grasps(cloud, table_height=TABLE) == []
+    assert plan_grasps(cloud, table_height=TABLE, config=FAST) == []
 
 
 def test_a_cloud_of_the_wrong_shape_is_an_error() -> None:

@@ -187,3 +187,17 @@ def test_rendition_filters_keep_shape_and_type() -> None:
     assert not np.array_equal(apply("blur", image), image)
     with pytest.raises(ValueError, match="unknown rendition"):
         apply("watercolour", image)
+
+
+def test_ensure_default_dataset_generates_once(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    from kdpe_gym.retrieval.synthetic import cache
+
+    monkeypatch.setenv("KDPE_GYM_RETRIEVAL_ROOT", str(tmp_path / "default"))
+    monkeypatch.setattr(cache, "SyntheticConfig", lambda: replace(TINY, training_pairs=0))
+    root = cache.ensure_default_dataset(progress=False)
+    assert root == tmp_path / "default" and is_complete(root)
+    stamp = (root / "kdpe_gym_synthetic.json").stat().st_mtime_ns
+    assert cache.ensure_default_dataset(progress=False) == root
+    assert (root / "kdpe_gym_synthetic.json").stat().st_mtime_ns == stamp  # not regenerated

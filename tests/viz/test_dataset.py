@@ -71,9 +71,11 @@ def test_view_dataset_overlays_demonstrations(dataset, tmp_path, capsys):
 
 def test_view_dataset_with_the_scene_of_a_seed(dataset, tmp_path):
     out = tmp_path / "scene.rrd"
+    png = tmp_path / "scene.png"
     args = ["view", "dataset", str(dataset), "--seed", "0", "--scene", "--task", "Lift",
-            "--no-animate", "--out", str(out)]  # fmt: skip
+            "--no-animate", "--out", str(out), "--png", str(png)]  # fmt: skip
     assert main(args) == 0
+    assert png.stat().st_size > 10_000
     rows = read_recording(out)
     assert len(rows["/world/scene/cloud"][0]["Points3D:positions"]) > 1000
     assert "/world/demos/lift_demo/ep000/now" not in rows

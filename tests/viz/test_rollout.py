@@ -99,6 +99,8 @@ def test_lift_rollout_has_the_scene_cloud_and_cameras(tiny_checkpoint, tmp_path)
     assert len(clouds[0]["Points3D:positions"]) > 1000
     assert len(rows["/world/cameras/agentview/image"]) == 10
     assert rows["/world/cameras/sideview"][0]["Pinhole:image_from_camera"] is not None
+    assert len(rows["/world/cameras/sideview/image"]) == 2  # a cloud camera: at decisions
+    assert len(rows["/world/cameras/agentview"]) == 10  # an image camera: pose every step
     assert "Tr-KDPE" in rows["/decision/info"][0]["TextDocument:text"][0]
 
 

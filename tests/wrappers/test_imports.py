@@ -14,9 +14,14 @@ POLICIES = ("SelectionPolicy", "DPPolicy", "KDPEPolicy", "TrKDPEPolicy", "KDPEOO
 
 
 def test_policy_classes_import_from_the_package() -> None:
-    from kdpe_gym.wrappers import DPPolicy, KDPEOODPolicy, KDPEPolicy, SelectionPolicy
-    from kdpe_gym.wrappers import TrKDPEPolicy
-    from kdpe_gym.wrappers import policies
+    from kdpe_gym.wrappers import (
+        DPPolicy,
+        KDPEOODPolicy,
+        KDPEPolicy,
+        SelectionPolicy,
+        TrKDPEPolicy,
+        policies,
+    )
 
     assert KDPEPolicy is policies.KDPEPolicy
     assert DPPolicy is policies.DPPolicy
@@ -59,3 +64,7 @@ def test_importing_the_package_imports_no_policy_module() -> None:
         [sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=True
     )
     assert result.stdout.split("\n")[:2] == ["[]", "True"]
+
+
+def test_all_lists_exactly_the_lazy_exports() -> None:
+    assert sorted(wrappers.__all__) == sorted(wrappers._EXPORTS)

@@ -171,3 +171,24 @@ def test_wrappers_drive_the_robosuite_lift_env(tiny_checkpoint):
             break
     assert truncated or terminated
     assert len(policy.records) == 2
+
+
+def test_history_is_not_corrupted_when_the_caller_reuses_observation_buffers(policies):
+    """The policy keeps past frames; a loop that writes each step into the same arrays (as
+    vector envs and the benchmark runner do) must give the rollout of fresh arrays."""
+    policy = policies["kdpe"]
+    env = gym.make(TOY_ID)
+    _, fresh = run_episode(policy, env, seed=5)
+    obs, _ = env.reset(seed=5)
+    buffers = {k: np.array(v) for k, v in obs.items()}
+    policy.reset(seed=5)
+    actions = []
+    for _ in range(TOY_HORIZON):
+        action = policy.act(buffers)
+        actions.append(action)
+        obs, _, terminated, truncated, _ = env.step(action)
+        for key, value in obs.items():
+            buffers[key][...] = value  # in place
+        if terminated or truncated:
+            break
+    np.testing.assert_array_equal(np.stack(actions), fresh)

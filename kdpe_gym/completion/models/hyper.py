@@ -68,7 +68,11 @@ class HyperConfig:
 
 
 def _edge_features(
-    query_xyz: torch.Tensor, query_f: torch.Tensor, key_xyz: torch.Tensor, key_f: torch.Tensor, k: int
+    query_xyz: torch.Tensor,
+    query_f: torch.Tensor,
+    key_xyz: torch.Tensor,
+    key_f: torch.Tensor,
+    k: int,
 ) -> torch.Tensor:
     """EdgeConv input (B, 2C, M, k): [f_j - f_i, f_i] over the k nearest keys j of each query i."""
     neighbours = knn_indices(query_xyz, key_xyz, k)  # (B, M, k)
@@ -102,9 +106,9 @@ class DGCNNGrouper(nn.Module):
 
     def _downsample(self, xyz: torch.Tensor, features: torch.Tensor, count: int):
         indices = torch_farthest_point_indices(xyz, count)
-        return gather_points(xyz, indices), gather_points(features.transpose(1, 2), indices).transpose(
-            1, 2
-        )
+        return gather_points(xyz, indices), gather_points(
+            features.transpose(1, 2), indices
+        ).transpose(1, 2)
 
     def forward(self, xyz: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Proxies of ``xyz`` (B, N, 3)."""
@@ -163,13 +167,19 @@ class HyperCompletion(nn.Module):
         self.grouper = DGCNNGrouper(config)
         feature_width = config.grouper_channels[-1]
         self.pos_embed = nn.Sequential(nn.Linear(3, 128), nn.GELU(), nn.Linear(128, dim))
-        self.input_proj = nn.Sequential(nn.Linear(feature_width, dim), nn.GELU(), nn.Linear(dim, dim))
+        self.input_proj = nn.Sequential(
+            nn.Linear(feature_width, dim), nn.GELU(), nn.Linear(dim, dim)
+        )
         self.blocks = nn.ModuleList(
-            EncoderBlock(dim, config.num_heads, config.mlp_ratio, config.graph_k if i == 0 else None)
+            EncoderBlock(
+                dim, config.num_heads, config.mlp_ratio, config.graph_k if i == 0 else None
+            )
             for i in range(config.depth)
         )
         first, second = config.global_dims
-        self.global_head = nn.Sequential(nn.Linear(dim, first), nn.LeakyReLU(0.2), nn.Linear(first, second))
+        self.global_head = nn.Sequential(
+            nn.Linear(dim, first), nn.LeakyReLU(0.2), nn.Linear(first, second)
+        )
         self.global_norm = nn.LayerNorm(second)
         self.layer_dims = (3, *config.implicit_dims, 1)
         self.weight_heads = nn.ModuleList()
@@ -186,7 +196,11 @@ class HyperCompletion(nn.Module):
         width = self.config.global_dims[-1]
         with torch.no_grad():
             for fan_in, w_head, s_head, b_head in zip(
-                self.layer_dims[:-1], self.weight_heads, self.scale_heads, self.bias_heads, strict=True
+                self.layer_dims[:-1],
+                self.weight_heads,
+                self.scale_heads,
+                self.bias_heads,
+                strict=True,
             ):
                 w_head.weight.normal_(0.0, math.sqrt(2.0 / fan_in / width), generator=generator)
                 w_head.bias.zero_()
@@ -235,4 +249,6 @@ class HyperCompletion(nn.Module):
 
     def generated_parameters(self) -> int:
         """Parameters the hypernetwork writes per shape (≈ 2.4k for the reference sizes)."""
-        return sum(i * o + 2 * o for i, o in zip(self.layer_dims[:-1], self.layer_dims[1:], strict=True))
+        return sum(
+            i * o + 2 * o for i, o in zip(self.layer_dims[:-1], self.layer_dims[1:], strict=True)
+        )

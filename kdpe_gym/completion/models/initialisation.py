@@ -28,8 +28,10 @@ def reset_parameters(module: nn.Module, generator: torch.Generator) -> None:
     for layer in module.modules():
         if isinstance(layer, nn.Linear | nn.Conv1d | nn.Conv2d | nn.Conv3d | nn.ConvTranspose3d):
             weight = layer.weight
-            fan = _fan_in(weight) if not isinstance(layer, nn.ConvTranspose3d) else (
-                int(weight.shape[0] * math.prod(weight.shape[2:]))
+            fan = (
+                _fan_in(weight)
+                if not isinstance(layer, nn.ConvTranspose3d)
+                else (int(weight.shape[0] * math.prod(weight.shape[2:])))
             )
             bound = 1 / math.sqrt(fan)
             with torch.no_grad():

@@ -35,7 +35,8 @@ def seeded_dropout(x: torch.Tensor, p: float, generator: torch.Generator | None)
         return x
     if generator is None:
         raise ValueError("Monte-Carlo dropout needs a torch.Generator for its masks")
-    keep = torch.rand(x.shape, generator=generator, device=x.device) >= p
+    # Masks are drawn on the CPU generator (the same masks on every device), then moved.
+    keep = (torch.rand(x.shape, generator=generator) >= p).to(x.device)
     return x * keep / (1 - p)
 
 
@@ -68,7 +69,9 @@ class USNCompletion(nn.Module):
             nn.ConvTranspose3d(c1, 1, 4, stride=2, padding=1),
         )
 
-    def forward(self, occupancy: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+    def forward(
+        self, occupancy: torch.Tensor, generator: torch.Generator | None = None
+    ) -> torch.Tensor:
         """Logits of one Monte-Carlo sample of the completion (dropout masks from ``generator``)."""
         size = self.config.grid_size
         p = self.config.dropout

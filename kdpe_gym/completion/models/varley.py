@@ -49,7 +49,9 @@ class VarleyCompletion(nn.Module):
             nn.Linear(flat, config.hidden), nn.ReLU(), nn.Linear(config.hidden, config.grid_size**3)
         )
 
-    def forward(self, occupancy: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+    def forward(
+        self, occupancy: torch.Tensor, generator: torch.Generator | None = None
+    ) -> torch.Tensor:
         """Logits of the completed occupancy; ``generator`` is unused (deterministic model)."""
         del generator
         size = self.config.grid_size

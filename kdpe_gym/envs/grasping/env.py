@@ -403,7 +403,7 @@ class GraspPartialViewEnv(gym.Env):
         target = view.scene.settled_position + np.array([0.0, 0.0, 0.08])
         spec = CameraSpec(
             width=self.render_size[1], height=self.render_size[0], fov_x=60.0,
-            distance=0.75, elevation=25.0, azimuth=-35.0,
+            distance=0.6, elevation=25.0, azimuth=-35.0,
         )  # fmt: skip
         self._aim_camera("render_camera", look_at_pose(spec, target), spec.fov_y())
         renderer = self._renderer(*self.render_size)

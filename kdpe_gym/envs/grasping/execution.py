@@ -110,7 +110,7 @@ def check_approach(
     angle = angle_for_width(width)
     palm = palm_position(centre, rotation, width)
     approach = rotation[:, 0]
-    steps = int(round(PREGRASP_DISTANCE / APPROACH_STEP))
+    steps = round(PREGRASP_DISTANCE / APPROACH_STEP)
     worst_obj = worst_tab = 0.0
     saved_qpos = scene.data.qpos.copy()
     for k in range(steps, -1, -1):
@@ -173,7 +173,7 @@ def execute_grasp(
         d.warning[w].number = 0
     z0 = float(d.subtree_com[scene.object_body][2])
     dt = m.opt.timestep
-    every = max(1, int(round(frame_every / dt)))
+    every = max(1, round(frame_every / dt))
     t0 = d.time
     step_count = 0
 
@@ -197,14 +197,14 @@ def execute_grasp(
     phase = "close"
     d.ctrl[0] = CLOSED_ANGLE
     still = 0
-    min_steps = int(round(0.1 / dt))
-    for i in range(int(round(MAX_CLOSE_TIME / dt))):
+    min_steps = round(0.1 / dt)
+    for i in range(round(MAX_CLOSE_TIME / dt)):
         why = step()
         if why:
             return unstable(why)
         speed = abs(float(d.qvel[scene.finger_dof[0]]))
         still = still + 1 if speed < 0.02 else 0
-        if i >= min_steps and still >= int(round(0.04 / dt)):
+        if i >= min_steps and still >= round(0.04 / dt):
             break
     closed = scene.finger_angle()
     left, right = scene.finger_contacts()
@@ -218,7 +218,7 @@ def execute_grasp(
     # lift
     phase = "lift"
     start = d.mocap_pos[scene.mocap].copy()
-    lift_steps = int(round(LIFT_TIME / dt))
+    lift_steps = round(LIFT_TIME / dt)
     for i in range(1, lift_steps + 1):
         d.mocap_pos[scene.mocap] = start + np.array(
             [0.0, 0.0, LIFT_HEIGHT * _min_jerk(i / lift_steps)]
@@ -229,7 +229,7 @@ def execute_grasp(
     # hold
     phase = "hold"
     held = 0.0
-    hold_steps = int(round(hold_time / dt))
+    hold_steps = round(hold_time / dt)
     dropped = False
     for i in range(1, hold_steps + 1):
         why = step()

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import itertools
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -349,7 +350,7 @@ def _proc_mug(rng: np.random.Generator) -> list[np.ndarray]:
     cx = r - tube
     segments = 6
     angles = np.linspace(-np.pi / 2, np.pi / 2, segments + 1)
-    for a0, a1 in zip(angles[:-1], angles[1:], strict=True):
+    for a0, a1 in itertools.pairwise(angles):
         pts = []
         for a in (a0, a1):
             center = np.array([cx + arc * np.cos(a), 0.0, zc + arc * np.sin(a)])

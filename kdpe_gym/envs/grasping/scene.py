@@ -16,7 +16,8 @@ Episode start (:meth:`GraspScene.drop`, :meth:`GraspScene.settle`)
     centre, the hand parked 1 m above, and the simulation runs until the object rests (speeds
     below 2 mm/s and 0.02 rad/s) or 1.5 s of simulated time have passed; its velocity is then
     zeroed. The object–table contact has rolling friction (``condim`` 6, 0.5 mm), so round
-    objects lying on their side roll to a stop instead of rolling on forever. MuJoCo is deterministic, so the same model and view settle bit for bit the same.
+    objects lying on their side roll to a stop instead of rolling on forever. MuJoCo is
+    deterministic, so the same model and view settle bit for bit the same.
 """
 
 from __future__ import annotations
@@ -79,12 +80,16 @@ def _floats(values: np.ndarray) -> str:
     return " ".join(f"{x:.7g}" for x in np.asarray(values, dtype=np.float64).ravel())
 
 
+def _ints(values: np.ndarray) -> str:
+    return " ".join(map(str, np.asarray(values).ravel()))
+
+
 def scene_xml(model: ObjectModel, physics: Physics = Physics()) -> str:
     """The scene's MJCF text for one object model."""
     grip = gripper_mjcf(physics.pad_friction)
     friction = model.friction if physics.object_friction is None else physics.object_friction
     meshes = "".join(
-        f'<mesh name="object_part{i}" vertex="{_floats(v)}" face="{" ".join(map(str, f.ravel()))}"/>'
+        f'<mesh name="object_part{i}" vertex="{_floats(v)}" face="{_ints(f)}"/>'
         for i, (v, f) in enumerate(zip(model.parts_vertices, model.parts_faces, strict=True))
     )
     geoms = "".join(
@@ -229,7 +234,7 @@ class GraspScene:
     def settle(self, max_time: float = 1.5, check_every: int = 25) -> float:
         """Simulate until the object rests (or ``max_time``); zero its velocity; return the time."""
         m, d = self.model, self.data
-        steps = int(round(max_time / m.opt.timestep))
+        steps = round(max_time / m.opt.timestep)
         calm = 0
         for i in range(1, steps + 1):
             mujoco.mj_step(m, d)

@@ -104,7 +104,7 @@ class SceneView:
     @property
     def num_visible(self) -> int:
         """How many object pixels the camera saw."""
-        return int(len(self.depth.points))
+        return len(self.depth.points)
 
     def points(self, n: int = 2048) -> np.ndarray:
         """The partial cloud resampled to exactly ``n`` points (float32, world frame)."""

@@ -1,8 +1,8 @@
 """Named configurations of ``kdpe-gym train-embedder``: architecture plus optimisation.
 
 - ``cpu-small`` (the default): a 2.0 M-parameter CNN on 48×48 images and a 2-layer, 128-wide
-  text transformer over 64 tokens (6.3 M of its 6.7 M parameters are the BPE token table,
-  mostly rows the captions never use), 600 steps at batch 64 (32 epochs of the default
+  text transformer over 64 tokens (6.7 M parameters, 6.3 M of them the BPE token table,
+  mostly rows the captions never use; 8.7 M in all), 600 steps at batch 64 (32 epochs of the default
   1200 training pairs); sized for ≤ 20 min on one core of an otherwise idle 2-core CPU (the
   README's measured run says what it took on the shared machine).
 - ``gpu-base``: a wider, deeper model at 96×96 for a GPU (not measured here).

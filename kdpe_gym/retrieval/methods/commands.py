@@ -20,6 +20,13 @@ def _env_kwargs(root: str | None, split: str, shots: int) -> dict:
     return kwargs
 
 
+def _dataset_label(root: str | None) -> str:
+    """``synthetic`` for a ``kdpe-gym retrieval-data`` folder (or the default), else its name."""
+    if root is None or (Path(root) / "kdpe_gym_synthetic.json").exists():
+        return "synthetic"
+    return Path(root).name
+
+
 def _alpha_sweep(args: argparse.Namespace) -> int:
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -31,7 +38,7 @@ def _alpha_sweep(args: argparse.Namespace) -> int:
     )
 
     alphas = tuple(float(a) for a in args.alphas.split(",")) if args.alphas else DEFAULT_ALPHAS
-    datasets = [("synthetic" if args.root is None else Path(args.root).name, args.root)]
+    datasets = [(_dataset_label(args.root), args.root)]
     if args.real_root:
         datasets.append((f"real ({Path(args.real_root).name})", args.real_root))
     sweeps = {

@@ -8,6 +8,7 @@ the default :class:`~kdpe_gym.retrieval.synthetic.generator.SyntheticConfig` dat
 
 from __future__ import annotations
 
+import fcntl
 import os
 from pathlib import Path
 
@@ -35,9 +36,19 @@ def ensure_default_dataset(progress: bool = True) -> Path:
     """The default dataset's root, generated there first if it is absent or unfinished.
 
     Generating takes minutes (measured in the README); an unfinished generation resumes.
+    Processes that start at once (a benchmark's workers) take turns on a lock file beside the
+    folder: the first generates, the others then find the dataset complete.
     """
     root = default_dataset_root()
-    if not is_complete(root):
-        started = (root / MANIFEST).is_file()
-        generate_dataset(root, SyntheticConfig(), resume=started, progress=progress)
+    if is_complete(root):
+        return root
+    root.parent.mkdir(parents=True, exist_ok=True)
+    with open(root.parent / f".{root.name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            if not is_complete(root):
+                started = (root / MANIFEST).is_file()
+                generate_dataset(root, SyntheticConfig(), resume=started, progress=progress)
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
     return root

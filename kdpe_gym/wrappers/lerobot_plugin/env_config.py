@@ -16,6 +16,8 @@ import gymnasium as gym
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 
+from kdpe_gym.contracts.control import CONTROL_FREQUENCY_HZ
+from kdpe_gym.contracts.features import ACTION, OBS_ENV_STATE, OBS_STATE, image_feature
 from kdpe_gym.wrappers.lerobot_plugin.env_adapter import LeRobotObservationWrapper, camera_name
 
 STATE_DIM = 9
@@ -37,7 +39,7 @@ class KDPEGymEnvConfig(EnvConfig):
 
     task: str | None = "Lift"
     env_id: str | None = None
-    fps: int = 20
+    fps: int = CONTROL_FREQUENCY_HZ
     episode_length: int | None = None
     cameras: list[str] = field(default_factory=list)
     image_size: int = 84
@@ -53,21 +55,21 @@ class KDPEGymEnvConfig(EnvConfig):
                 self.episode_length = probe.spec.max_episode_steps
             probe.close()
         self.features = {
-            "action": PolicyFeature(type=FeatureType.ACTION, shape=(10,)),
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(10,)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(STATE_DIM,)),
             "environment_state": PolicyFeature(type=FeatureType.ENV, shape=(self.env_state_dim,)),
         }
         self.features_map = {
-            "action": "action",
-            "agent_pos": "observation.state",
-            "environment_state": "observation.environment_state",
+            ACTION: ACTION,
+            "agent_pos": OBS_STATE,
+            "environment_state": OBS_ENV_STATE,
         }
         for camera in self.cameras:
             name = camera_name(camera)
             self.features[f"pixels/{name}"] = PolicyFeature(
                 type=FeatureType.VISUAL, shape=(self.image_size, self.image_size, 3)
             )
-            self.features_map[f"pixels/{name}"] = f"observation.images.{name}"
+            self.features_map[f"pixels/{name}"] = image_feature(name)
 
     @property
     def gym_id(self) -> str:

@@ -11,7 +11,6 @@ BOX_SIZE = (0.05, 0.08, 0.12)
 """Narrow side 5 cm (x), wide side 8 cm (y), 12 cm tall (z) when dropped in view 0."""
 
 
-
 def hand_rotation(approach, closing) -> np.ndarray:
     """World-from-hand rotation with columns approach, closing, approach × closing."""
     a, c = np.asarray(approach, dtype=float), np.asarray(closing, dtype=float)

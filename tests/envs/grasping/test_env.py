@@ -87,9 +87,7 @@ def test_same_seed_same_cloud_and_outcome_bit_for_bit_and_global_rngs_untouched(
     for _ in range(2):
         e = gym.make(ENV_ID, depth_noise=0.001)
         obs, info = e.reset(seed=21)
-        grasp = encode_grasp(
-            e.unwrapped.view.object_pose[0] + [0, 0, 0.01], DOWN_CLOSING_X, 0.085
-        )
+        grasp = encode_grasp(e.unwrapped.view.object_pose[0] + [0, 0, 0.01], DOWN_CLOSING_X, 0.085)
         _, _, _, _, final = e.step(grasp)
         runs.append((obs, info, final))
     (o1, i1, f1), (o2, i2, f2) = runs
@@ -100,7 +98,7 @@ def test_same_seed_same_cloud_and_outcome_bit_for_bit_and_global_rngs_untouched(
         k: f2[k] for k in ("outcome", "lift_height", "hold_time", "clearance")
     }
     after_numpy = np.random.get_state()  # noqa: NPY002
-    assert all(np.array_equal(a, b) for a, b in zip(numpy_state[1:2], after_numpy[1:2]))
+    assert np.array_equal(numpy_state[1], after_numpy[1])
     assert numpy_state[2:] == after_numpy[2:]
     assert random.getstate() == python_state
 

@@ -192,4 +192,6 @@ def test_render_view_api_matches_the_env_cloud() -> None:
     assert view.num_visible == info["num_visible"]
     assert np.allclose(view.camera_pose, obs["camera_pose"])
     assert view.split == "train"
-    assert np.array_equal(view.ground_truth_points(1000, seed=3), view.ground_truth_points(1000, seed=3))
+    assert np.array_equal(
+        view.ground_truth_points(1000, seed=3), view.ground_truth_points(1000, seed=3)
+    )

@@ -1,0 +1,108 @@
+"""The grasp agents (partial view, oracle) through gym.make, their builders and fallbacks, and
+the grasping report on plain record dicts."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import kdpe_gym  # noqa: F401  (registers the ids)
+from kdpe_gym.contracts.agent import Agent, AgentContext
+from kdpe_gym.grasping import OracleGrasp, PartialViewGrasp, PlannerConfig, empty_grasp
+from kdpe_gym.grasping.agents import build_oracle, build_partial
+from kdpe_gym.grasping.report import (
+    RECORD_INFO_KEYS,
+    cell_text,
+    report_markdown,
+    report_plots,
+)
+from tests.envs.grasping.conftest import box_set  # noqa: F401  (fixture)
+
+ENV_ID = "kdpe_gym/GraspPartialView-v0"
+FAST = {"num_samples": 60}
+
+
+def test_agents_have_the_agent_shape() -> None:
+    env = gym.make(ENV_ID)
+    assert isinstance(PartialViewGrasp(), Agent)
+    assert isinstance(OracleGrasp(env), Agent)
+    with pytest.raises(ValueError, match="env"):
+        OracleGrasp(None)
+
+
+def test_oracle_and_partial_grasp_an_upright_box(box_set) -> None:  # noqa: F811
+    env = gym.make(ENV_ID, objects=box_set)
+    for agent in (OracleGrasp(env, PlannerConfig(**FAST)), PartialViewGrasp(PlannerConfig(**FAST))):
+        obs, info = env.reset(seed=0, options={"model_index": 0, "view_index": 0})
+        agent.reset(seed=0, info=info)
+        action, state = agent.predict(obs)
+        assert action.shape == (10,) and action.dtype == np.float32 and state is None
+        assert env.action_space.contains(action)
+        *_, final = env.step(action)
+        assert final["outcome"] == "success", (type(agent).__name__, final)
+        stats = agent.episode_stats()
+        assert stats["planned"] == 1 and stats["candidates"] > 0 and stats["plan_time"] > 0
+
+
+def test_an_empty_cloud_is_a_recorded_failure_not_a_crash() -> None:
+    env = gym.make(ENV_ID)
+    obs, info = env.reset(seed=1)
+    obs = {**obs, "points": np.zeros_like(obs["points"])}
+    agent = PartialViewGrasp()
+    agent.reset(seed=1, info=info)
+    action = agent.act(obs)
+    assert np.array_equal(action, empty_grasp(info["table_height"]))
+    assert agent.episode_stats()["planned"] == 0
+    _, reward, terminated, _, final = env.step(action)
+    assert terminated and reward == 0.0 and final["outcome"] == "missed"
+
+
+def test_builders_read_the_context() -> None:
+    env = gym.make(ENV_ID)
+    partial = build_partial(
+        AgentContext("partial", options={"planner": FAST, "threads": 2}, selector_seed=3)
+    )
+    assert partial.config.num_samples == 60 and partial.selector_seed == 3
+    oracle = build_oracle(AgentContext("oracle", env=env))
+    assert oracle.env is env
+    with pytest.raises(ValueError, match="privileged"):
+        build_oracle(AgentContext("oracle"))
+    with pytest.raises(ValueError, match="unknown planner options"):
+        build_partial(AgentContext("partial", options={"planner": {"bogus": 1}}))
+
+
+def _records() -> list[dict]:
+    rows = []
+    outcomes = ["success"] * 17 + ["collision"] * 2 + ["slipped"]
+    for method, shift in (("oracle", 0), ("partial", 9)):
+        for split in ("train", "holdout_views", "holdout_models"):
+            for i, outcome in enumerate(outcomes[shift:] + outcomes[:shift]):
+                rows.append(
+                    {
+                        "method": method,
+                        "env_seed": i,
+                        "success": outcome == "success",
+                        "outcome": outcome,
+                        "split": split,
+                        "family": "box" if i % 2 else "mug",
+                        "num_visible": 1000 + i,
+                        "lift_height": 0.15 if outcome == "success" else 0.0,
+                        "error": None,
+                    }
+                )
+    rows.append({"method": "partial", "split": "train", "env_seed": 99, "error": "boom"})
+    return rows
+
+
+def test_report_tables_from_plain_records(tmp_path) -> None:
+    assert {"outcome", "lift_height", "num_visible", "split", "family"} <= set(RECORD_INFO_KEYS)
+    text = report_markdown(_records())
+    assert "| Oracle (ground truth) | 85.0 [64, 95] (20) |" in text
+    assert "Partial view" in text and "| mug |" in text and "| box |" in text
+    assert "collision" in text and "error" in text and "boom" in text
+    assert cell_text(0, 0) == "–"
+    assert report_markdown([]) == "No grasping records."
+    paths = report_plots(_records(), tmp_path)
+    assert [p.name for p in paths] == ["grasp_success.png", "grasp_outcomes.png"]
+    assert all(p.stat().st_size > 1000 for p in paths)
