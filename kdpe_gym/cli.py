@@ -9,29 +9,43 @@ from collections.abc import Sequence
 
 from kdpe_gym.errors import InputError
 
-# Modules that contribute sub-commands. Each defines ``register(subparsers)``, which adds its
-# parsers and sets ``func`` (called with the parsed namespace, returning an exit code).
-COMMAND_MODULES: tuple[str, ...] = (
-    "kdpe_gym.datasets.commands",
-    "kdpe_gym.training.commands",
-    "kdpe_gym.benchmark.commands",
-    "kdpe_gym.main_job",
-    "kdpe_gym.retrieval.commands",
-    "kdpe_gym.completion.commands",
-    "kdpe_gym.viz.commands",
-    "kdpe_gym.retrieval.embedders.commands",
-    "kdpe_gym.retrieval.methods.commands",
-)
+COMMANDS: dict[str, str] = {
+    "collect": "kdpe_gym.datasets.commands",
+    "convert": "kdpe_gym.datasets.commands",
+    "export": "kdpe_gym.datasets.commands",
+    "train": "kdpe_gym.training.commands",
+    "bench": "kdpe_gym.benchmark.commands",
+    "report": "kdpe_gym.benchmark.commands",
+    "main-job": "kdpe_gym.main_job",
+    "view": "kdpe_gym.viz.commands",
+    "retrieval-data": "kdpe_gym.retrieval.commands",
+    "train-embedder": "kdpe_gym.retrieval.embedders.commands",
+    "retrieval-alpha-sweep": "kdpe_gym.retrieval.methods.commands",
+    "retrieval-examples": "kdpe_gym.retrieval.methods.commands",
+    "completion-data": "kdpe_gym.completion.commands",
+    "train-completion": "kdpe_gym.completion.commands",
+    "eval-completion": "kdpe_gym.completion.commands",
+    "completion-figures": "kdpe_gym.completion.commands",
+    "completion-report": "kdpe_gym.completion.commands",
+}
+"""Sub-command -> the module that defines it (``register(subparsers)`` adds its parsers and
+sets ``func``, called with the parsed namespace and returning an exit code). Only the module of
+the command being run is imported, so ``kdpe-gym bench`` does not load the retrieval models."""
+
+COMMAND_MODULES: tuple[str, ...] = tuple(dict.fromkeys(COMMANDS.values()))
+"""Every module contributing sub-commands, in help order."""
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The full argument parser, with every registered sub-command."""
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser: with every sub-command, or only with the module of ``command``."""
     parser = argparse.ArgumentParser(
         prog="kdpe-gym",
-        description="Collect demonstrations, train Diffusion Policy, benchmark KDPE selection.",
+        description="Collect demonstrations, train Diffusion Policy, benchmark KDPE selection, "
+        "grasping from a partial view and personalized retrieval.",
     )
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMAND_MODULES:
+    modules = [COMMANDS[command]] if command in COMMANDS else COMMAND_MODULES
+    for name in modules:
         importlib.import_module(name).register(subparsers)
     return parser
 
@@ -42,7 +56,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     Bad input (:class:`~kdpe_gym.errors.InputError`) is printed as one line on stderr with
     exit status 2; any other exception is a bug and propagates with its traceback.
     """
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(command)
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
         parser.print_help()

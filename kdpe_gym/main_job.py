@@ -375,20 +375,14 @@ def _seeds(text: str | None) -> tuple[int, ...]:
 
 
 def _main(args: argparse.Namespace) -> int:
-    settings = MainJobSettings(
-        task=args.task,
-        demos=args.demos,
-        train_steps=args.train_steps,
-        episodes=args.episodes,
-        repeats=args.repeats,
-        population=args.population,
-        sampler=args.sampler,
-        videos=args.videos,
-        max_steps=args.max_steps,
-        processes=args.processes,
-        train_seeds=_seeds(args.train_seeds),
-        mh_horizon=args.mh_horizon,
-    )
+    import dataclasses
+
+    values = {
+        f.name: getattr(args, f.name)
+        for f in dataclasses.fields(MainJobSettings)
+        if hasattr(args, f.name)
+    }
+    settings = MainJobSettings(**{**values, "train_seeds": _seeds(args.train_seeds)})
     quiet_robosuite_logger()
     print(run_main_job(args.out, settings, workers=args.workers))
     return 0

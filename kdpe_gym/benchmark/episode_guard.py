@@ -82,10 +82,17 @@ class EpisodeGuard(gym.Wrapper):
         return obs, float(reward), False, False, info
 
     def _capture(self) -> None:
-        if self._video_path is not None:
-            frame = self.env.render()
-            if frame is not None:
-                self._frames.append(np.asarray(frame, dtype=np.uint8))
+        if self._video_path is None:
+            return
+        # An env whose one step plays a whole motion (a grasp: approach, close, lift, hold)
+        # keeps the frames of that motion; other envs are filmed one frame per step.
+        frames = getattr(self.env.unwrapped, "execution_frames", None)
+        if frames:
+            self._frames.extend(np.asarray(f, dtype=np.uint8) for f in frames)
+            return
+        frame = self.env.render()
+        if frame is not None:
+            self._frames.append(np.asarray(frame, dtype=np.uint8))
 
     def _flush_video(self) -> None:
         if self._video_path is None or not self._frames:

@@ -53,7 +53,7 @@ FAMILY_SPECS: dict[str, FamilySpec] = {
         ("dp", "kdpe", "tr-kdpe", "kdpe-ood"),
         (("action_mode", "abs_rot6d"),),
     ),
-    GRASPING: FamilySpec(GRASPING, "kdpe_gym.grasping.report", ("oracle", "partial")),
+    GRASPING: FamilySpec(GRASPING, "kdpe_gym.benchmark.grasping_report", ("oracle", "partial")),
     RETRIEVAL: FamilySpec(
         RETRIEVAL,
         "kdpe_gym.retrieval.report",

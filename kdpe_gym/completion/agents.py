@@ -34,7 +34,7 @@ import numpy as np
 
 from kdpe_gym.completion.completers import Completer, Completion, completer_from_checkpoint
 from kdpe_gym.completion.metrics import completion_metrics
-from kdpe_gym.contracts.agent import AgentContext
+from kdpe_gym.contracts.agent import AgentContext, SB3Predict
 from kdpe_gym.errors import MissingInputError
 
 Planner = Callable[..., list]
@@ -55,7 +55,7 @@ def observed_points(observation: Mapping[str, Any]) -> np.ndarray:
     return points[np.any(points != 0, axis=1)]
 
 
-class CompletionGrasp:
+class CompletionGrasp(SB3Predict):
     """Complete the partial view, plan on the completion, execute the best candidate.
 
     Args:
@@ -160,17 +160,6 @@ class CompletionGrasp:
     def episode_stats(self) -> dict[str, Any]:
         """JSON-safe numbers of the last decision (times, sizes, completion metrics)."""
         return {k: (float(v) if isinstance(v, np.floating) else v) for k, v in self._stats.items()}
-
-    def predict(
-        self,
-        observation: Mapping[str, Any],
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """Stable-baselines3's policy interface (one grasp per episode, no recurrent state)."""
-        del episode_start, deterministic
-        return self.act(observation), state
 
 
 def _region_confidence(candidate: Any, completion: Completion) -> float | None:

@@ -57,3 +57,20 @@ class AgentContext:
     options: Mapping[str, Any] = field(default_factory=dict)
     selector_seed: int = 0
     env: Any = None
+
+
+class SB3Predict:
+    """Stable-Baselines3's ``predict`` for a stateless agent, from its ``act``: mixed into the
+    grasp, completion and retrieval agents so ``evaluate_policy`` can drive them."""
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[Any, Any]:
+        """``(action, state)``; the agents are deterministic given their seed and keep no
+        recurrent state, so ``state`` passes through and ``deterministic`` is not needed."""
+        del episode_start, deterministic
+        return self.act(observation), state  # type: ignore[attr-defined]

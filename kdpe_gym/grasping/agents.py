@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from kdpe_gym.contracts.agent import AgentContext
+from kdpe_gym.contracts.agent import AgentContext, SB3Predict
 from kdpe_gym.envs.grasping.scene import TABLE_TOP
 from kdpe_gym.grasping.planner import GraspCandidate, PlannerConfig, plan_grasps
 
@@ -43,7 +43,7 @@ def empty_grasp(table_height: float = TABLE_TOP) -> np.ndarray:
     return np.concatenate([centre, rot[0], rot[1], [0.08]]).astype(np.float32)
 
 
-class PartialViewGrasp:
+class PartialViewGrasp(SB3Predict):
     """The GPD-style planner on the observed partial cloud (see the module docstring).
 
     Args:
@@ -109,17 +109,6 @@ class PartialViewGrasp:
         if best is None:
             return empty_grasp(TABLE_TOP if table is None else table)
         return best.action()
-
-    def predict(
-        self,
-        observation: Mapping[str, Any],
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """Stable-Baselines3's policy interface: ``(action, state)``."""
-        del episode_start, deterministic
-        return self.act(observation), state
 
     def episode_stats(self) -> dict[str, Any]:
         """JSON-safe numbers of the last plan (merged into benchmark records)."""

@@ -46,7 +46,10 @@ def test_markdown_table_lists_every_id_once() -> None:
     assert len(lines) == 2 + 2 * len(TASKS) + len(FAMILY_ENVS)
     for env_id in EXPECTED_IDS:
         assert sum(f"`{env_id}`" in line for line in lines) == 1
-    assert "| `kdpe_gym/ToolHang-ColorShift-v0` | manipulation | `ToolHang` | 700 / 700 | frame, tool |" in table
+    assert (
+        "| `kdpe_gym/ToolHang-ColorShift-v0` | manipulation | `ToolHang` | 700 / 700 "
+        "| frame, tool |" in table
+    )
     assert "| `kdpe_gym/GraspPartialView-v0` | grasping |" in table
 
 

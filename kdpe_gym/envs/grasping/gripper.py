@@ -9,7 +9,7 @@ make its physics sound for grasp evaluation:
   constraints ``outer_knuckle = inner_knuckle = finger_joint`` and ``inner_finger = -finger_joint``
   (both sides), so the pads stay parallel and the mechanism has one degree of freedom;
 - one position actuator on ``finger_joint`` with a **force limit** (``forcerange``) closes the
-  hand; the pads then squeeze with ≈ :data:`GRIP_FORCE` newtons in total (measured);
+  hand; each pad then presses with ≈ :data:`GRIP_FORCE` newtons (measured on a held box);
 - the pads get ``condim="4"`` (torsional friction) and sliding friction 1.0 (the links 0.5);
   the hand is given
   the real 2F-85's mass (0.925 kg) and gravity compensation (a floating hand held by an arm).
@@ -46,8 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
-GRIP_FORCE = 40.0
-"""Total squeezing force of the two pads with the default force limit (newtons, measured)."""
+GRIP_FORCE = 24.0
+"""Normal force of each pad on a held box with the default force limit (newtons, measured)."""
 
 HAND_MASS = 0.925
 """Mass of the 2F-85 (kg, Robotiq's datasheet), put on the hand's base body."""

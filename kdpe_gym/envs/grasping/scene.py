@@ -63,7 +63,7 @@ class Physics:
         object_friction: sliding friction of the object's geoms; ``None`` keeps the model's.
         table_friction: sliding friction of the table.
         grip_torque: force limit of the closing actuator on ``finger_joint`` (N·m); the default
-            squeezes with ≈ 40 N in total (:data:`~kdpe_gym.envs.grasping.gripper.GRIP_FORCE`).
+            presses each pad with ≈ 24 N (:data:`~kdpe_gym.envs.grasping.gripper.GRIP_FORCE`).
         solver_iterations: MuJoCo's ``iterations``.
     """
 

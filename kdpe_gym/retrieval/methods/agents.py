@@ -31,6 +31,7 @@ import numpy as np
 import torch
 from torch.nn import functional as F
 
+from kdpe_gym.contracts.agent import SB3Predict
 from kdpe_gym.errors import InputError
 from kdpe_gym.retrieval.embedders.protocol import Embedder
 from kdpe_gym.retrieval.methods.concept_tokens import (
@@ -48,7 +49,7 @@ def query_concepts(observation: Mapping[str, Any]) -> tuple[int, ...]:
     return tuple(int(i) for i in ids if i >= 0)
 
 
-class RetrievalMethod(ABC):
+class RetrievalMethod(SB3Predict, ABC):
     """Shared episode logic; subclasses define :meth:`query_embedding` (and :meth:`prepare`).
 
     Args:
@@ -112,7 +113,7 @@ class RetrievalMethod(ABC):
         self._stats["prepare_s"] = round(time.perf_counter() - started, 4)
         self._prepared = True
 
-    def prepare(self) -> None:  # noqa: B027 - optional hook, most methods need none
+    def prepare(self) -> None:
         """Per-episode work after the support is embedded (learning tokens); none by default."""
 
     @abstractmethod
@@ -130,16 +131,6 @@ class RetrievalMethod(ABC):
         check_placeholders(text, concept_ids)
         query = self.query_embedding(text, concept_ids)
         return (self.pool @ query).numpy().astype(np.float32)
-
-    def predict(
-        self,
-        observation: Mapping[str, Any],
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """stable-baselines3's interface: ``(scores, state)``."""
-        return self.act(observation), state
 
     def episode_stats(self) -> dict[str, float]:
         """Seconds spent embedding the pool and preparing (JSON-safe)."""
