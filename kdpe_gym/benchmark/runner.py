@@ -14,7 +14,6 @@ wall time, video), the family's metrics from the env's final ``info`` (the famil
 
 from __future__ import annotations
 
-import copy
 import functools
 import importlib
 import math
@@ -100,9 +99,9 @@ def _make_vector_env(
     )
     mode = gym.vector.AutoresetMode.DISABLED
     if width == 1 or in_process:
-        return gym.vector.SyncVectorEnv([factory] * width, autoreset_mode=mode)
+        return gym.vector.SyncVectorEnv([factory] * width, autoreset_mode=mode, copy=True)
     return gym.vector.AsyncVectorEnv(
-        [factory] * width, autoreset_mode=mode, context="spawn", shared_memory=False
+        [factory] * width, autoreset_mode=mode, context="spawn", shared_memory=False, copy=True
     )
 
 
@@ -142,13 +141,16 @@ def _json_safe(value: Any) -> Any:
 
 
 def _slot_row(space: gym.Space, batch: Any, b: int) -> Any:
-    """Slot ``b`` of a batched observation of ``space`` (any nesting of Dict / Tuple), copied:
-    vector envs reuse their buffers and agents keep past observations."""
+    """Slot ``b`` of a batched observation of ``space`` (any nesting of Dict / Tuple).
+
+    A view of that step's batch: the vector envs are built with ``copy=True``, so every step
+    returns fresh arrays and no row an agent keeps is overwritten later (the runner itself
+    never writes into observations)."""
     if isinstance(space, gym.spaces.Dict):
         return {key: _slot_row(sub, batch[key], b) for key, sub in space.spaces.items()}
     if isinstance(space, gym.spaces.Tuple):
         return tuple(_slot_row(sub, part, b) for sub, part in zip(space.spaces, batch, strict=True))
-    return copy.deepcopy(batch[b])
+    return batch[b]
 
 
 def _unbatch(space: gym.Space, batch: Any, width: int) -> list[Any]:

@@ -20,6 +20,7 @@ given frame instead (the ground-truth frame, for the thesis' protocol on a datas
 from __future__ import annotations
 
 import time
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -80,17 +81,19 @@ def _robust_box_frame(points: np.ndarray) -> NormalisedFrame:
     return NormalisedFrame.of_points(np.stack([low, high]))
 
 
-class _FrameRefiningCompleter:
+class _FrameRefiningCompleter(ABC):
     """Shared frame logic: estimate, complete, refine with the completion's box."""
 
     method = "base"
     frame_refinements = 1
     input_points = 2048
 
+    @abstractmethod
     def _complete_in(
         self, partial_normalised: np.ndarray, seed: int
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, dict[str, float]]:
-        raise NotImplementedError
+        """Points, confidences, optional spread and timings of a completion of the
+        normalised partial cloud (each model's own step)."""
 
     def complete(
         self, partial: np.ndarray, seed: int = 0, frame: NormalisedFrame | None = None
