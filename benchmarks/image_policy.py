@@ -3,8 +3,9 @@
 Trains the ``cpu-image`` preset twice on an image dataset, side by side in one process — with
 its compact camera encoder and with LeRobot's ResNet-18 in its place (everything else equal:
 UNet, batch, crop, optimizer) — for ``--warmup`` + ``--steps`` steps each through
-``kdpe_gym.training.trainer.train``, and times every step after the warm-up (LeRobot's
-DataLoader included, in-process unless ``--num-workers``). It also times the DataLoader alone
+``kdpe_gym.training.trainer.train``, on each of ``--data-paths`` (``memory``: frames decoded once
+and windowed in memory; ``loader``: LeRobot's DataLoader decoding every sample, in-process unless
+``--num-workers``), and times every step after the warm-up. It also times the DataLoader alone
 and, on each checkpoint, the sampling of one population (``--population`` trajectories, DDIM
 with 10 steps) for one observation. Prints a Markdown table of medians; wall seconds and this
 process's CPU seconds (the CPU column is what an otherwise idle core would take on one thread).
@@ -93,7 +94,7 @@ def sample_seconds(checkpoint: Path, population: int, repeats: int) -> Clock:
 
 
 def train_seconds(
-    dataset: Path, out: Path, preset: TrainingPreset, warmup: int, num_workers: int
+    dataset: Path, out: Path, preset: TrainingPreset, warmup: int, num_workers: int, data_path: str
 ) -> Clock:
     """Median (wall, CPU) seconds of the training steps after the first ``warmup``."""
     from kdpe_gym.training.trainer import train
@@ -105,6 +106,7 @@ def train_seconds(
         preset,
         observations="image",
         num_workers=num_workers,
+        data_path=data_path,
         progress=False,
         on_step=lambda step, loss: stamps.append(_now()),
     )
@@ -130,6 +132,9 @@ def main() -> None:
     parser.add_argument("--population", type=int, default=16)
     parser.add_argument("--sample-repeats", type=int, default=10)
     parser.add_argument("--encoders", default="compact,resnet")
+    parser.add_argument(
+        "--data-paths", default="memory,loader", help="comma-separated: memory, loader"
+    )
     parser.add_argument("--threads", type=int, default=1, help="torch threads")
     args = parser.parse_args()
     if args.warmup < 1 or args.steps < 1:
@@ -140,14 +145,16 @@ def main() -> None:
     total = args.warmup + args.steps
     rows = []
     with tempfile.TemporaryDirectory(prefix="kdpe_image_policy_") as scratch:
-        for encoder in args.encoders.split(","):
+        for encoder, path in itertools.product(
+            args.encoders.split(","), args.data_paths.split(",")
+        ):
             preset = base.with_overrides(
                 image_encoder=encoder, steps=total, save_freq=total, batch_size=args.batch_size
             )
-            out = Path(scratch) / encoder
-            step = train_seconds(args.dataset, out, preset, args.warmup, args.num_workers)
+            out = Path(scratch) / f"{encoder}_{path}"
+            step = train_seconds(args.dataset, out, preset, args.warmup, args.num_workers, path)
             sample = sample_seconds(out, args.population, args.sample_repeats)
-            rows.append((encoder, *parameters(out), *step, *sample))
+            rows.append((encoder, path, *parameters(out), *step, *sample))
         data = data_seconds(args.dataset, preset, args.steps)
 
     print(
@@ -155,14 +162,15 @@ def main() -> None:
         f"torch threads {args.threads}, DataLoader workers {args.num_workers}; medians"
     )
     print(
-        "| encoder | encoder params | total params | train s/step (wall) | train s/step (CPU) "
+        "| encoder | data path | encoder params | total params | train s/step (wall) "
+        "| train s/step (CPU) "
         f"| sample N={args.population} DDIM 10, ms (wall) | ms (CPU) |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|")
-    for encoder, enc, tot, wall, cpu, s_wall, s_cpu in rows:
+    print("|---|---|---:|---:|---:|---:|---:|---:|")
+    for encoder, path, enc, tot, wall, cpu, s_wall, s_cpu in rows:
         print(
-            f"| {encoder} | {enc / 1e6:.2f} M | {tot / 1e6:.2f} M | {wall:.3f} | {cpu:.3f} "
-            f"| {s_wall * 1e3:.0f} | {s_cpu * 1e3:.0f} |"
+            f"| {encoder} | {path} | {enc / 1e6:.2f} M | {tot / 1e6:.2f} M | {wall:.3f} "
+            f"| {cpu:.3f} | {s_wall * 1e3:.0f} | {s_cpu * 1e3:.0f} |"
         )
     print(
         f"LeRobot DataLoader alone (in-process): {data[0]:.3f} s/batch wall, "

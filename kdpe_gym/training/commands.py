@@ -6,8 +6,9 @@ import argparse
 from pathlib import Path
 
 from kdpe_gym.policies.checkpoints import RUN_LAST_POLICY
+from kdpe_gym.training.chunks import MAX_IMAGE_BYTES
 from kdpe_gym.training.presets import PRESETS, get_preset
-from kdpe_gym.training.trainer import BACKBONES, OBSERVATIONS, train
+from kdpe_gym.training.trainer import BACKBONES, DATA_PATHS, OBSERVATIONS, train
 
 ENGINES = ("kdpe", "lerobot")
 
@@ -53,8 +54,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--num-workers",
         type=int,
         default=0,
-        help="DataLoader worker processes (image datasets, and every dataset with --engine "
-        "lerobot)",
+        help="DataLoader worker processes (camera datasets too large to decode into memory, "
+        "and every dataset with --engine lerobot)",
+    )
+    parser.add_argument(
+        "--data-path",
+        choices=DATA_PATHS,
+        default="auto",
+        help="where training windows come from (--engine kdpe): memory = the table and every "
+        "camera frame decoded once and held in memory; loader = LeRobot's DataLoader, decoding "
+        "each sample; auto = memory unless the decoded frames exceed "
+        f"{MAX_IMAGE_BYTES / 1024**3:g} GiB",
     )
     parser.add_argument(
         "--observations",
@@ -164,6 +174,13 @@ def run(args: argparse.Namespace) -> int:
 
         out = train_with_lerobot(args.dataset, args.out, preset, **options)
     else:
-        out = train(args.dataset, args.out, preset, progress=not args.no_progress, **options)
+        out = train(
+            args.dataset,
+            args.out,
+            preset,
+            data_path=args.data_path,
+            progress=not args.no_progress,
+            **options,
+        )
     print(f"checkpoint written to {out}")
     return 0

@@ -20,7 +20,7 @@ parameters) with attention dropout 0.1.
 channels, GroupNorm, LeRobot's spatial softmax with 32 keypoints, one encoder per camera) in
 place of LeRobot's ResNet-18, on 84×84 cameras randomly cropped to 76×76 (robomimic's and
 Diffusion Policy's image setting). Its steps come from the per-step time measured here
-(:data:`CPU_IMAGE_STEP_SECONDS`) so that training fits 60 minutes.
+(:data:`CPU_IMAGE_STEP_SECONDS`) so that training fits 60 minutes on one core.
 """
 
 from __future__ import annotations
@@ -151,13 +151,12 @@ PRESETS: dict[str, TrainingPreset] = {
     ),
 }
 
-CPU_IMAGE_STEP_SECONDS = 0.8
-"""Seconds of one ``cpu-image`` step on this 2-core CPU with ``--num-workers 1`` (batch 64, two
-84×84 cameras), from ``benchmarks/image_policy.py`` on one torch thread: LeRobot's DataLoader
-takes 0.75 CPU s per batch (measured in-process; the worker runs it on the second core) and the
-network 0.56 s in the main process, so the step is bound by the DataLoader (0.99 s wall was
-measured while another job shared the cores; 1.25 s on one core without a worker). ``steps``
-times this is at most 60 minutes (README, "Image policies on this CPU")."""
+CPU_IMAGE_STEP_SECONDS = 0.6
+"""Seconds of one ``cpu-image`` step on one core of this CPU (batch 64, two 84×84 cameras, one
+torch thread), from ``benchmarks/image_policy.py``: 0.59 s with the windows in memory (the
+default data path: every frame decoded once), against 1.48 s through LeRobot's DataLoader, which
+decodes each sample again (0.92 s per batch of its own). ``steps`` times this is at most 60
+minutes on one core, leaving the other free (README, "Image policies on this CPU")."""
 
 
 def get_preset(name: str) -> TrainingPreset:

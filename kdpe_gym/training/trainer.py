@@ -15,9 +15,11 @@ and adds what the thesis setting needs on top of LeRobot's defaults:
 - padded action steps past an episode's end masked out of the loss;
 - ``pretrained_backbone_weights=None`` (nothing is downloaded);
 - a resumable checkpoint every ``save_freq`` steps;
-- for low-dimensional datasets, training windows cut from the table held in memory
-  (:mod:`kdpe_gym.training.chunks`, same semantics as LeRobot's ``delta_timestamps``, ~100×
-  faster to fetch); image datasets go through LeRobot's ``DataLoader`` path.
+- training windows cut from the table held in memory (:mod:`kdpe_gym.training.chunks`, same
+  semantics as LeRobot's ``delta_timestamps``, ~100× faster to fetch); camera frames are
+  decoded once by LeRobot's video reader and held as ``uint8``; only datasets whose decoded
+  frames exceed :data:`~kdpe_gym.training.chunks.MAX_IMAGE_BYTES` go through LeRobot's
+  ``DataLoader`` (where ``num_workers`` applies).
 
 The output folder *is* the checkpoint: ``config.json``, ``model.safetensors`` and the policy
 pre/post processors, loadable with ``DiffusionMinRangePolicy.from_pretrained`` (or
@@ -44,7 +46,7 @@ import torch
 from kdpe_gym.contracts.features import ACTION, IMAGE_FEATURE_PREFIX, OBS_ENV_STATE, OBS_STATE
 from kdpe_gym.errors import InputError
 from kdpe_gym.policies.normalization import widen_min_max
-from kdpe_gym.training.chunks import InMemoryChunks
+from kdpe_gym.training.chunks import MAX_IMAGE_BYTES, InMemoryChunks, image_bytes
 from kdpe_gym.training.presets import TrainingPreset
 
 STATE_FILE = "training_state.pt"
@@ -81,6 +83,9 @@ def _policy_class(backbone: str):
 
     return DiffusionMinRangePolicy
 
+
+DATA_PATHS = ("auto", "memory", "loader")
+"""Where :func:`train` takes its windows from (see its ``data_path``)."""
 
 OBSERVATIONS = ("auto", "low_dim", "image", "all")
 """Which dataset features a policy sees: ``low_dim`` = robot state + object state; ``image``
@@ -289,6 +294,7 @@ def train(
     device: str = "cpu",
     num_workers: int = 0,
     observations: str = "auto",
+    data_path: str = "auto",
     progress: bool = True,
     on_step: Callable[[int, float], None] | None = None,
 ) -> Path:
@@ -298,7 +304,11 @@ def train(
     policies without object state unless ``all``);
     ``filters`` keeps only matching episodes (``"mh"``, ``"worse"``, an operator, ...);
     ``resume`` continues from ``out``'s last checkpoint (same preset and data). ``on_step`` is
-    called with (step, loss) after every optimizer step.
+    called with (step, loss) after every optimizer step. ``data_path`` (:data:`DATA_PATHS`)
+    picks where training windows come from: ``memory`` (:class:`InMemoryChunks`), ``loader``
+    (LeRobot's ``DataLoader`` over ``delta_timestamps``, ``num_workers`` processes), or
+    ``auto``: memory unless the decoded camera frames exceed ``MAX_IMAGE_BYTES``. Both give the
+    same windows; their shuffles differ, so a run is reproducible within one path.
     """
     from lerobot.policies.factory import make_pre_post_processors
     from tqdm import tqdm
@@ -307,6 +317,8 @@ def train(
 
     if backbone not in BACKBONES:
         raise ValueError(f"unknown backbone {backbone!r}; available: {list(BACKBONES)}")
+    if data_path not in DATA_PATHS:
+        raise ValueError(f"unknown data path {data_path!r}; choose one of {list(DATA_PATHS)}")
     root, out = Path(dataset), Path(out)
     has_state = (out / STATE_FILE).is_file()
     if has_state and not resume:
@@ -379,7 +391,10 @@ def train(
             loader_rng.set_state(state["loader_rng"])
             start = int(state["step"])
         _use_fused_kernel(optimizer, device)
-        if image_keys:
+        if data_path == "auto":
+            fits = not image_keys or image_bytes(data, image_keys) <= MAX_IMAGE_BYTES
+            data_path = "memory" if fits else "loader"
+        if data_path == "loader":
             loader = torch.utils.data.DataLoader(
                 data,
                 batch_size=preset.batch_size,
@@ -390,8 +405,10 @@ def train(
             )
             batches = _batches(loader)
         else:
-            keys = list(config.input_features)
-            chunks = InMemoryChunks(data, keys, preset.n_obs_steps, preset.horizon)
+            keys = [k for k in config.input_features if k not in image_keys]
+            chunks = InMemoryChunks(
+                data, keys, preset.n_obs_steps, preset.horizon, image_keys=image_keys
+            )
             batches = _memory_batches(chunks, preset.batch_size, loader_rng)
         bar = tqdm(total=preset.steps, initial=start, disable=not progress, desc="train")
         loss_value = math.nan

@@ -78,3 +78,46 @@ def test_image_observations_need_cameras(tmp_path):
         build_config(dataset_meta(low_dim), TINY, "cpu", observations="image")
     with pytest.raises(ValueError, match="unknown observations 'pixels'"):
         build_config(dataset_meta(low_dim), TINY, "cpu", observations="pixels")
+
+
+def test_in_memory_camera_windows_equal_lerobot_video_samples(dataset):
+    """Frames decoded once and windowed by index are LeRobot's per-sample decodes, bit for bit,
+    pads included, at episode starts, middles and ends."""
+    from kdpe_gym.datasets.lerobot_io import action_chunk_timestamps, open_dataset
+    from kdpe_gym.training.chunks import InMemoryChunks, image_bytes
+
+    cameras = [_image_key(c) for c in CAMERAS]
+    stamps = action_chunk_timestamps(16, 2, 20, image_keys=cameras)
+    reference = open_dataset(dataset, delta_timestamps=stamps)
+    plain = open_dataset(dataset)
+    chunks = InMemoryChunks(plain, ["observation.state"], 2, 16, image_keys=cameras)
+    assert image_bytes(plain, cameras) == 2 * 40 * 3 * 32 * 32
+    rows = [0, 1, 19, 20, 21, 39]
+    ours = chunks.batch(torch.tensor(rows))
+    for i, row in enumerate(rows):
+        item = reference[row]
+        for key in cameras:
+            assert ours[key].dtype == item[key].dtype == torch.float32
+            assert torch.equal(ours[key][i], item[key])
+            assert torch.equal(ours[f"{key}_is_pad"][i], item[f"{key}_is_pad"])
+
+
+def test_camera_training_without_memory_goes_through_lerobots_loader(
+    dataset, tmp_path, monkeypatch
+):
+    """Above the memory limit the same run trains through LeRobot's DataLoader."""
+    import kdpe_gym.training.trainer as trainer
+
+    monkeypatch.setattr(trainer, "MAX_IMAGE_BYTES", 0)
+    built = []
+    real = torch.utils.data.DataLoader
+    monkeypatch.setattr(
+        torch.utils.data, "DataLoader", lambda *a, **k: built.append(k) or real(*a, **k)
+    )
+    out = train(dataset, tmp_path / "ckpt", TINY, progress=False)
+    assert (out / "model.safetensors").is_file() and len(built) == 1
+
+
+def test_unknown_data_path_is_refused(dataset, tmp_path):
+    with pytest.raises(ValueError, match=r"unknown data path 'disk'.*'memory'"):
+        train(dataset, tmp_path / "ckpt", TINY, data_path="disk", progress=False)
