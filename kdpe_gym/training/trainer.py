@@ -360,13 +360,24 @@ def train(
         torch.manual_seed(preset.seed)
         if resume:
             state = torch.load(out / STATE_FILE, weights_only=False)
-            if _saved_preset(state["preset"]) != asdict(preset):
-                raise ValueError(
-                    f"{out} was trained with preset {state['preset']}, not {asdict(preset)}; "
-                    "resume with the same preset and --steps"
+            saved = _saved_preset(state["preset"])
+            if saved != asdict(preset):
+                changed = {
+                    k: (saved.get(k), v) for k, v in asdict(preset).items() if saved.get(k) != v
+                }
+                detail = ", ".join(f"{k} {a!r} -> {b!r}" for k, (a, b) in changed.items())
+                hint = (
+                    "; the learning-rate schedule is fixed by the total steps, so a longer run "
+                    "is a new run: train it into a new --out"
+                    if "steps" in changed
+                    else ""
+                )
+                raise InputError(
+                    f"{out} was trained with other settings ({detail}); resume with the run's own "
+                    f"preset and flags{hint}"
                 )
             if state.get("backbone", "cnn") != backbone:
-                raise ValueError(
+                raise InputError(
                     f"{out} was trained with --backbone {state.get('backbone', 'cnn')}, not "
                     f"{backbone}; resume with the same backbone"
                 )

@@ -133,5 +133,7 @@ def test_runs_saved_before_the_encoder_fields_resume(tmp_path):
     steps: list[int] = []
     train(data, out, preset, resume=True, progress=False, on_step=lambda s, _: steps.append(s))
     assert steps == [3]
-    with pytest.raises(ValueError, match="resume with the same preset"):
+    with pytest.raises(InputError, match=r"other settings \(crop_size None -> 20\)"):
         train(data, out, preset.with_overrides(crop_size=20), resume=True, progress=False)
+    with pytest.raises(InputError, match=r"steps 3 -> 6.*a longer run is a new run"):
+        train(data, out, preset.with_overrides(steps=6), resume=True, progress=False)

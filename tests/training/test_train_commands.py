@@ -81,3 +81,20 @@ def test_cuda_requested_without_cuda(
         pytest.skip("this machine has CUDA")
     argv = ["train", "--dataset", str(dataset), "--out", str(tmp_path / "c"), "--device", "cuda"]
     assert "needs CUDA" in refused(argv, capsys)
+
+
+def test_resume_with_more_steps_is_one_line(
+    dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The schedule is fixed by the total steps: extending a finished run is refused in one line
+    that says to train into a new folder, and the run is left as it was."""
+    from kdpe_gym.cli import main
+
+    out = tmp_path / "run"
+    base = ["train", "--dataset", str(dataset), "--out", str(out), "--batch-size", "8"]
+    assert main([*base, "--steps", "1", "--no-progress"]) == 0
+    before = (out / "model.safetensors").read_bytes()
+    capsys.readouterr()
+    line = refused([*base, "--steps", "2", "--resume", "--no-progress"], capsys)
+    assert "steps 1 -> 2" in line and "train it into a new --out" in line
+    assert (out / "model.safetensors").read_bytes() == before
