@@ -67,7 +67,7 @@ def test_resume_continues_from_the_last_checkpoint(dataset, tmp_path):
     train(dataset, out, TINY.with_overrides(steps=2), progress=False)
     with pytest.raises(FileExistsError, match="--resume"):
         train(dataset, out, TINY.with_overrides(steps=2), progress=False)
-    with pytest.raises(ValueError, match="steps 2 -> 4.*a longer run is a new run"):
+    with pytest.raises(ValueError, match=r"steps 2 -> 4.*a longer run is a new run"):
         train(dataset, out, TINY, progress=False, resume=True)
     # Simulate an interrupted 4-step run: rewind its saved state to the step-2 save, resume.
     steps = []
