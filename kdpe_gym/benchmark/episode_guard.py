@@ -7,7 +7,10 @@ runner to start the next one. :class:`EpisodeGuard` makes that possible:
   ``truncated``) instead of the step's flags, so the vector env never auto-resets a slot; after
   the end the slot is frozen (steps return the last observation without simulating);
 - an exception raised by the env becomes ``info["error"]`` and ends the episode, so one
-  crashing episode is recorded instead of killing the run;
+  crashing episode is recorded instead of killing the run; an interrupt (``SystemExit`` from
+  SIGTERM, ``KeyboardInterrupt``) is re-raised even when compiled code (numba, MuJoCo) has
+  wrapped it in a ``SystemError``, so a stopped run leaves that episode unrecorded for
+  ``--resume`` instead of recording it as a crash;
 - success at any step is remembered (``info["success_any"]``), as the thesis counts it;
 - with ``reset(options={"video_path": PATH})`` the episode is rendered and written as an MP4
   by this process (frames never travel between processes).
@@ -21,6 +24,21 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+
+def raise_interrupt(err: BaseException) -> None:
+    """Re-raise the interrupt (``SystemExit``, ``KeyboardInterrupt``) behind ``err``, if any.
+
+    A signal handler's exception raised while compiled code runs comes back as a
+    ``SystemError`` ("returned a result with an exception set") whose cause is the interrupt.
+    """
+    seen = set()
+    cause: BaseException | None = err
+    while cause is not None and id(cause) not in seen:
+        if not isinstance(cause, Exception):
+            raise cause
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
 
 
 class EpisodeGuard(gym.Wrapper):
@@ -44,6 +62,7 @@ class EpisodeGuard(gym.Wrapper):
         try:
             obs, info = self.env.reset(seed=seed, options=options or None)
         except Exception as err:  # recorded, not raised: the run goes on
+            raise_interrupt(err)
             self._ended = True
             self._last_obs = placeholder_observation(self.observation_space)
             return self._last_obs, {"episode_end": True, "error": _describe(err)}
@@ -59,6 +78,7 @@ class EpisodeGuard(gym.Wrapper):
         try:
             obs, reward, terminated, truncated, info = self.env.step(action)
         except Exception as err:  # recorded, not raised: the run goes on
+            raise_interrupt(err)
             self._ended = True
             self._flush_video()
             info = {"episode_end": True, "error": _describe(err), "steps": self._steps}

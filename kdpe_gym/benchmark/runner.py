@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from kdpe_gym.benchmark.config import BenchConfig, CheckpointSpec
-from kdpe_gym.benchmark.episode_guard import EpisodeGuard
+from kdpe_gym.benchmark.episode_guard import EpisodeGuard, raise_interrupt
 from kdpe_gym.benchmark.families import family_for_env, family_spec
 from kdpe_gym.benchmark.manipulation_report import column_label
 from kdpe_gym.benchmark.methods import method_spec
@@ -261,6 +261,7 @@ def run_group(
                     action = np.asarray(agents[b].act(obs[b]), dtype=action_space.dtype)
                     actions[b] = action.reshape(action_space.shape)
                 except Exception as err:  # an agent crash ends this episode only
+                    raise_interrupt(err)
                     finish(b, {"error": f"{type(err).__name__}: {err}"})
                     active.remove(b)
             step_obs, _, _, _, infos = venv.step(np.stack(actions))
