@@ -14,6 +14,7 @@ first of them, indices past an episode's edges clamped to its first/last frame a
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -25,11 +26,7 @@ MAX_IMAGE_BYTES = 4 * 1024**3
 
 def image_bytes(dataset, image_keys: Sequence[str]) -> int:
     """Bytes that ``dataset``'s frames of ``image_keys`` take decoded as ``uint8``."""
-    total = 0
-    for key in image_keys:
-        shape = dataset.meta.features[key]["shape"]
-        total += int(torch.tensor(shape).prod()) * len(dataset)
-    return total
+    return sum(math.prod(dataset.meta.features[key]["shape"]) for key in image_keys) * len(dataset)
 
 
 def _decode_episode(dataset, episode: int, key: str, timestamps: torch.Tensor) -> torch.Tensor:
