@@ -40,13 +40,13 @@ import numpy as np
 METHOD_NAMES = ("dp", "kdpe", "kdpe-dir", "tr-kdpe", "kdpe-ood")
 
 
-def _load(path: Path) -> list[dict[str, Any]]:
+def load_rows(path: Path) -> list[dict[str, Any]]:
     if not path.is_file():
         return []
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
-def _save(path: Path, rows: list[dict[str, Any]]) -> None:
+def save_rows(path: Path, rows: list[dict[str, Any]]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     tmp.write_text("".join(json.dumps(r, sort_keys=True) + "\n" for r in rows))
@@ -79,7 +79,7 @@ class _RecordingSelector:
         return Selection(index=choice.index, scores=choice.scores, method=choice.method)
 
 
-def _episode(env, policy, seed: int, on_decision=None) -> dict[str, Any]:
+def run_episode(env, policy, seed: int, on_decision=None) -> dict[str, Any]:
     """One episode; success at any step counts (the thesis' rule)."""
     obs, info = env.reset(seed=seed)
     policy.reset(seed=seed)
@@ -106,7 +106,7 @@ def run_rollouts(args: argparse.Namespace) -> list[dict[str, Any]]:
     from kdpe_gym.wrappers.sampler import DiffusionPopulationSampler
 
     out = Path(args.out)
-    rows = _load(out)
+    rows = load_rows(out)
     done = {(r["method"], r["env_seed"]) for r in rows}
     sampler = DiffusionPopulationSampler.from_pretrained(args.checkpoint, "DDIM", args.ddim_steps)
     env = _make_env(args.task, args.max_steps)
@@ -126,7 +126,7 @@ def run_rollouts(args: argparse.Namespace) -> list[dict[str, Any]]:
                 seed=seed,
             )
             start = time.perf_counter()
-            result = _episode(env, policy, seed)
+            result = run_episode(env, policy, seed)
             summaries = [r.summary() for r in policy.records]
             rows.append(
                 {
@@ -149,7 +149,7 @@ def run_rollouts(args: argparse.Namespace) -> list[dict[str, Any]]:
                     "medians": [s["displacement_median"] for s in summaries],
                 }
             )
-            _save(out, rows)
+            save_rows(out, rows)
     finally:
         env.close()
     return rows
@@ -164,7 +164,7 @@ def run_probe(args: argparse.Namespace) -> list[dict[str, Any]]:
     from kdpe_gym.wrappers.sampler import DiffusionPopulationSampler
 
     out = Path(args.out)
-    rows = _load(out)
+    rows = load_rows(out)
     done = {r["env_seed"] for r in rows}
     sizes = sorted(args.sizes)
     sampler = DiffusionPopulationSampler.from_pretrained(args.checkpoint, "DDIM", args.ddim_steps)
@@ -195,9 +195,9 @@ def run_probe(args: argparse.Namespace) -> list[dict[str, Any]]:
                             float(diag.ratio) if np.isfinite(diag.ratio) else None
                         )
 
-            result = _episode(env, policy, seed, on_decision=probe)
+            result = run_episode(env, policy, seed, on_decision=probe)
             rows.append({"env_seed": seed, **result, "picks": dict(picks)})
-            _save(out, rows)
+            save_rows(out, rows)
     finally:
         env.close()
     return rows
@@ -318,10 +318,10 @@ def main() -> None:
 
     torch.set_num_threads(args.threads)
     if args.mode == "rollout":
-        rows = _load(Path(args.out)) if args.table_only else run_rollouts(args)
+        rows = load_rows(Path(args.out)) if args.table_only else run_rollouts(args)
         print(rollout_table(rows))
     else:
-        rows = _load(Path(args.out)) if args.table_only else run_probe(args)
+        rows = load_rows(Path(args.out)) if args.table_only else run_probe(args)
         print(probe_table(rows))
 
 

@@ -1,5 +1,6 @@
 """KDPE's selection core: action layouts, the manifold-aware kernel, the selectors (the
-thesis' four and a direction-only KDPE) and the displacement diagnostic of a choice.
+thesis' four and a direction-only KDPE) and the diagnostics of a choice (displacement,
+gripper mode).
 
 Selectors know nothing about environments or models: they take a population of sampled
 trajectories (numpy or torch, any device) and return which one to execute and why.
@@ -9,6 +10,11 @@ from kdpe_gym.selection.diagnostics import (
     DisplacementDiagnostic,
     displacement_diagnostic,
     member_displacements,
+)
+from kdpe_gym.selection.gripper_modes import (
+    GripperModeDiagnostic,
+    gripper_mode_diagnostic,
+    member_closes,
 )
 from kdpe_gym.selection.kernel import Bandwidths, density, log_density, log_kernel
 from kdpe_gym.selection.layout import ActionLayout, ArmLayout, RotationRepr
@@ -32,6 +38,7 @@ __all__ = [
     "Bandwidths",
     "DirectionKDPESelector",
     "DisplacementDiagnostic",
+    "GripperModeDiagnostic",
     "KDPEOODSelector",
     "KDPESelector",
     "RotationRepr",
@@ -41,9 +48,11 @@ __all__ = [
     "UniformSelector",
     "density",
     "displacement_diagnostic",
+    "gripper_mode_diagnostic",
     "log_density",
     "log_kernel",
     "make_selector",
+    "member_closes",
     "member_displacements",
     "trajectory_log_density",
 ]

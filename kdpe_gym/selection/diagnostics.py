@@ -58,6 +58,20 @@ class DisplacementDiagnostic:
     ratio: np.ndarray
 
 
+def population_tensor(population: ArrayLike, layout: ActionLayout) -> torch.Tensor:
+    """``population`` as a float64 tensor, validated: (N, T, D) or (B, N, T, D), T ≥ 1, D the
+    layout's dimension."""
+    pop, _ = as_float64_tensor(population, "population")
+    if pop.ndim not in (3, 4):
+        raise ValueError(
+            f"population must have shape (N, T, D) or (B, N, T, D), got {tuple(pop.shape)}"
+        )
+    layout.check_dim(pop.shape[-1])
+    if pop.shape[-2] < 1:
+        raise ValueError("population trajectories must hold at least one action (T >= 1)")
+    return pop
+
+
 def member_displacements(
     population: ArrayLike, eef_position: ArrayLike, layout: ActionLayout | None = None
 ) -> np.ndarray:
@@ -73,14 +87,7 @@ def member_displacements(
         (N,) or (B, N) float64 distances in metres.
     """
     layout = layout or ActionLayout()
-    pop, _ = as_float64_tensor(population, "population")
-    if pop.ndim not in (3, 4):
-        raise ValueError(
-            f"population must have shape (N, T, D) or (B, N, T, D), got {tuple(pop.shape)}"
-        )
-    layout.check_dim(pop.shape[-1])
-    if pop.shape[-2] < 1:
-        raise ValueError("population trajectories must hold at least one action (T >= 1)")
+    pop = population_tensor(population, layout)
     batched = pop.ndim == 4
     pop = pop if batched else pop.unsqueeze(0)
     eef, _ = as_float64_tensor(eef_position, "eef_position")
@@ -106,6 +113,26 @@ def member_displacements(
     return out if batched else out[0]
 
 
+def chosen_indices(
+    chosen: int | np.ndarray | torch.Tensor, b: int, n: int, batched: bool
+) -> np.ndarray:
+    """``chosen`` as (B,) integer indices into populations of N members, validated: one
+    index per population (a plain int for an unbatched population), each in [0, N − 1]."""
+    index = np.asarray(
+        chosen.detach().cpu().numpy() if isinstance(chosen, torch.Tensor) else chosen
+    )
+    if not np.issubdtype(index.dtype, np.integer):
+        raise ValueError(f"chosen must hold integer indices, got dtype {index.dtype}")
+    index = index.reshape(-1) if batched else index.reshape(1)
+    if index.shape != (b,):
+        raise ValueError(
+            f"chosen must hold one index per population ({b}), got shape {np.shape(chosen)}"
+        )
+    if (index < 0).any() or (index >= n).any():
+        raise ValueError(f"chosen indices must lie in [0, {n - 1}], got {index.tolist()}")
+    return index
+
+
 def displacement_diagnostic(
     population: ArrayLike,
     eef_position: ArrayLike,
@@ -125,18 +152,7 @@ def displacement_diagnostic(
     batched = disp.ndim == 2
     disp2 = disp if batched else disp[None]
     b, n = disp2.shape
-    index = np.asarray(
-        chosen.detach().cpu().numpy() if isinstance(chosen, torch.Tensor) else chosen
-    )
-    if not np.issubdtype(index.dtype, np.integer):
-        raise ValueError(f"chosen must hold integer indices, got dtype {index.dtype}")
-    index = index.reshape(-1) if batched else index.reshape(1)
-    if index.shape != (b,):
-        raise ValueError(
-            f"chosen must hold one index per population ({b}), got shape {np.shape(chosen)}"
-        )
-    if (index < 0).any() or (index >= n).any():
-        raise ValueError(f"chosen indices must lie in [0, {n - 1}], got {index.tolist()}")
+    index = chosen_indices(chosen, b, n, batched)
     ranks = rankdata(disp2, method="average", axis=-1) - 1.0
     rows = np.arange(b)
     rank = ranks[rows, index]
