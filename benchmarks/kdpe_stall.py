@@ -121,23 +121,19 @@ def _bench_setup(run: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     return config, records
 
 
-def _policy(config: dict[str, Any], record: dict[str, Any], samplers: dict, forcing=None):
+def _policy(config: dict[str, Any], record: dict[str, Any], forcing=None):
     from kdpe_gym.selection import make_selector
+    from kdpe_gym.wrappers.agents import cached_sampler
     from kdpe_gym.wrappers.policies import SelectionPolicy
-    from kdpe_gym.wrappers.sampler import DiffusionPopulationSampler
 
     scheduler, _, steps = str(config.get("sampler", "ddim:10")).partition(":")
-    key = record["checkpoint"]
-    if key not in samplers:
-        samplers[key] = DiffusionPopulationSampler.from_pretrained(
-            key, scheduler.upper(), int(steps or 10), "cpu"
-        )
+    sampler = cached_sampler(record["checkpoint"], scheduler.upper(), int(steps or 10), "cpu")
     seed = int(record["selector_seed"])
     selector = make_selector(record["method"], seed=seed)
     if forcing is not None:
         selector = _ForcingSelector(selector, *forcing)
     return SelectionPolicy(
-        samplers[key],
+        sampler,
         selector,
         population_size=int(config["population"]),
         seed=seed,
@@ -295,12 +291,11 @@ def _run_plan(config, plan, rows, out: Path, desc: str, make_row) -> list[dict[s
     after each."""
     from tqdm import tqdm
 
-    samplers: dict = {}
     envs: dict = {}
     try:
         for record, forcing, context in tqdm(plan, desc=desc, unit="episode", dynamic_ncols=True):
             env = _env(config, record, envs)
-            policy = _policy(config, record, samplers, forcing=forcing)
+            policy = _policy(config, record, forcing=forcing)
             start = time.perf_counter()
             result = _episode(env, policy, int(record["env_seed"]))
             row = make_row(record, result, context)
