@@ -267,21 +267,41 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
-def _local_frames(cloud: _Cloud, samples: np.ndarray, radius: float) -> np.ndarray:
-    """(S, 3, 3) frames, columns (normal, binormal, curvature axis)."""
+FLAT_PATCH = 1e-6
+"""A neighbourhood whose normals' scatter has its two smallest eigenvalues closer than this
+(relative to the largest) is flat: its curvature axis is undefined (:func:`_local_frames`)."""
+
+
+def _local_frames(cloud: _Cloud, samples: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """(frames (F, 3, 3), sample of each frame (F,)): columns (normal, binormal, curvature
+    axis), one frame per sample, two on flat patches.
+
+    On a flat patch the normals' scatter has a double smallest eigenvalue, so its eigenvector
+    (GPD's curvature axis) is whatever the last bits of the arithmetic make it, and with it the
+    closing direction of every hand rotation: one CPU would close across a box's top face
+    along x, another along y. There the axis is taken from the world instead (the vertical
+    projected onto the patch, or x where the patch is level) and a second frame turned 90°
+    about the normal covers the other closing direction."""
     neighbours = cloud.tree.query_ball_point(cloud.points[samples], radius)
-    frames = np.empty((len(samples), 3, 3))
+    frames: list[np.ndarray] = []
+    owners: list[int] = []
     for k, (s, nb) in enumerate(zip(samples, neighbours, strict=True)):
         nrm = cloud.normals[nb]
-        _, vecs = np.linalg.eigh(nrm.T @ nrm)
+        vals, vecs = np.linalg.eigh(nrm.T @ nrm)
         normal, axis = vecs[:, 2], vecs[:, 0]
         if normal @ cloud.normals[s] < 0:
             normal = -normal
-        binormal = _cross(axis, normal)
-        binormal /= np.linalg.norm(binormal)
-        axis = _cross(normal, binormal)
-        frames[k] = np.stack([normal, binormal, axis], axis=1)
-    return frames
+        flat = vals[1] - vals[0] < FLAT_PATCH * max(vals[2], 1e-300)
+        if flat:
+            world = np.array([0.0, 0.0, 1.0]) if abs(normal[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+            axis = world - (world @ normal) * normal
+        axes = [axis, _cross(normal, axis)] if flat else [axis]
+        for axis in axes:
+            binormal = _cross(axis, normal)
+            binormal /= np.linalg.norm(binormal)
+            frames.append(np.stack([normal, binormal, _cross(normal, binormal)], axis=1))
+            owners.append(k)
+    return np.asarray(frames).reshape(-1, 3, 3), np.asarray(owners, dtype=np.int64)
 
 
 def _turns(count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -439,7 +459,7 @@ def plan_grasps(
     rng = np.random.default_rng(seed)
     n_vox = len(cloud.points)
     samples = rng.choice(n_vox, size=min(cfg.num_samples, n_vox), replace=False)
-    frames = _local_frames(cloud, samples, cfg.frame_radius)
+    frames, owners = _local_frames(cloud, samples, cfg.frame_radius)
     centroid = cloud.points.mean(axis=0)
     extent = float(np.linalg.norm(cloud.points.max(0) - cloud.points.min(0)))
     reach = hand.palm_length + PREGRASP_DISTANCE + hand.finger_depth
@@ -452,7 +472,8 @@ def plan_grasps(
     found: list[tuple] = []
     turns = _turns(cfg.num_orientations)
     neighbourhoods = cloud.tree.query_ball_point(cloud.points[samples], min(reach, extent + 0.01))
-    for s, frame, nb in zip(samples, frames, neighbourhoods, strict=True):
+    for owner, frame in zip(owners, frames, strict=True):
+        s, nb = samples[owner], neighbourhoods[owner]
         p_s = cloud.points[s]
         nb = np.asarray(nb, dtype=np.int64)
         rel = cloud.points[nb] - p_s

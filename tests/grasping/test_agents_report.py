@@ -32,8 +32,9 @@ def test_agents_have_the_agent_shape() -> None:
         OracleGrasp(None)
 
 
-def test_oracle_and_partial_grasp_an_upright_box(box_set) -> None:  # noqa: F811
+def test_oracle_grasps_an_upright_box_and_partial_plans_the_same_grasp_on_any_cpu(box_set) -> None:  # noqa: F811,E501
     env = gym.make(ENV_ID, objects=box_set)
+    outcomes = {}
     for agent in (OracleGrasp(env, PlannerConfig(**FAST)), PartialViewGrasp(PlannerConfig(**FAST))):
         obs, info = env.reset(seed=0, options={"model_index": 0, "view_index": 0})
         agent.reset(seed=0, info=info)
@@ -41,9 +42,17 @@ def test_oracle_and_partial_grasp_an_upright_box(box_set) -> None:  # noqa: F811
         assert action.shape == (10,) and action.dtype == np.float32 and state is None
         assert env.action_space.contains(action)
         *_, final = env.step(action)
-        assert final["outcome"] == "success", (type(agent).__name__, final)
+        outcomes[type(agent).__name__] = final["outcome"]
         stats = agent.episode_stats()
         assert stats["planned"] == 1 and stats["candidates"] > 0 and stats["plan_time"] > 0
+    assert outcomes["OracleGrasp"] == "success", outcomes
+    # The partial view closes across the 8 cm side from above, fully open (85 mm): its top
+    # face is a flat patch, whose frame is fixed in the world, so every CPU plans this grasp;
+    # the fingers then touch the hidden part of the box (about 2.7 mm deep), a collision.
+    assert outcomes["PartialViewGrasp"] == "collision", outcomes
+    best = agent.candidates[0]
+    assert np.allclose(best.approach, [0, 0, -1], atol=1e-6), best.approach
+    assert np.allclose(np.abs(best.closing_axis), [0, 1, 0], atol=1e-6), best.closing_axis
 
 
 def test_agents_plan_for_the_env_hand_and_grasp_a_box_with_the_panda(box_set) -> None:  # noqa: F811
