@@ -272,7 +272,9 @@ FLAT_PATCH = 1e-6
 (relative to the largest) is flat: its curvature axis is undefined (:func:`_local_frames`)."""
 
 
-def _local_frames(cloud: _Cloud, samples: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+def _local_frames(
+    cloud: _Cloud, samples: np.ndarray, radius: float
+) -> tuple[np.ndarray, np.ndarray]:
     """(frames (F, 3, 3), sample of each frame (F,)): columns (normal, binormal, curvature
     axis), one frame per sample, two on flat patches.
 

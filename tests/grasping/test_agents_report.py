@@ -32,7 +32,7 @@ def test_agents_have_the_agent_shape() -> None:
         OracleGrasp(None)
 
 
-def test_oracle_grasps_an_upright_box_and_partial_plans_the_same_grasp_on_any_cpu(box_set) -> None:  # noqa: F811,E501
+def test_oracle_grasps_an_upright_box_and_partial_plans_the_same_grasp_on_any_cpu(box_set) -> None:  # noqa: F811
     env = gym.make(ENV_ID, objects=box_set)
     outcomes = {}
     for agent in (OracleGrasp(env, PlannerConfig(**FAST)), PartialViewGrasp(PlannerConfig(**FAST))):
