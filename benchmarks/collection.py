@@ -27,9 +27,9 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 def expert_row(task: str, profile: str, seeds: int) -> dict[str, float]:
     """Success rate, mean length and mean jerk of one task/profile over ``seeds`` seeds."""
-    from kdpe_gym.datasets.experts.operators import operators
-    from kdpe_gym.datasets.experts.rollout import default_horizon, make_env, run_expert
-    from kdpe_gym.datasets.quality import mean_jerk
+    from kdpe_gym.manipulation.datasets.experts.operators import operators
+    from kdpe_gym.manipulation.datasets.experts.rollout import default_horizon, make_env, run_expert
+    from kdpe_gym.manipulation.datasets.quality import mean_jerk
 
     horizon = default_horizon(task, profile)
     env = make_env(task, horizon=horizon)
@@ -56,7 +56,7 @@ def expert_row(task: str, profile: str, seeds: int) -> dict[str, float]:
 
 def throughput(task: str, demos: int, images: bool) -> float:
     """Demonstrations per minute of a full ``collect`` run (ph profile)."""
-    from kdpe_gym.datasets.collect import CollectionConfig, collect
+    from kdpe_gym.manipulation.datasets.collect import CollectionConfig, collect
 
     with tempfile.TemporaryDirectory() as tmp:
         config = CollectionConfig(task=task, profile="ph", episodes=demos, images=images)
@@ -68,7 +68,7 @@ def throughput(task: str, demos: int, images: bool) -> float:
 
 def main() -> None:
     """Parse arguments, run the measurements, print the tables."""
-    from kdpe_gym.datasets.experts import tasks_with_experts
+    from kdpe_gym.manipulation.datasets.experts import tasks_with_experts
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tasks", nargs="+", default=tasks_with_experts())

@@ -45,11 +45,11 @@ def main() -> None:
 
     from kdpe_gym.benchmark.commands import run_bench
     from kdpe_gym.benchmark.config import PRESETS, BenchConfig, CheckpointSpec
-    from kdpe_gym.benchmark.manipulation_report import bar_plot, markdown_table
-    from kdpe_gym.datasets.collect import CollectionConfig, collect
-    from kdpe_gym.datasets.lerobot_io import is_complete
-    from kdpe_gym.training.presets import get_preset
-    from kdpe_gym.training.trainer import RUN_FILE, train
+    from kdpe_gym.manipulation.datasets.collect import CollectionConfig, collect
+    from kdpe_gym.manipulation.datasets.lerobot_io import is_complete
+    from kdpe_gym.manipulation.report import bar_plot, markdown_table
+    from kdpe_gym.manipulation.training.presets import get_preset
+    from kdpe_gym.manipulation.training.trainer import RUN_FILE, train
 
     out: Path = args.out
     data, ckpt = out / "data", out / "checkpoint"

@@ -11,7 +11,7 @@ sizes against the naive dense grid (64³ and 128³ cells), with the Jaccard each
     python benchmarks/completion.py --data runs/completion/data \
         --models hyper=runs/completion/models/hyper,varley=...,usn=... [--samples 5] [--threads 1]
 
-``--diagnose`` instead explains the Jaccard (:mod:`kdpe_gym.completion.diagnostics`, first
+``--diagnose`` instead explains the Jaccard (:mod:`kdpe_gym.grasping.completion.diagnostics`, first
 ``--limit`` shapes per split, ground-truth frame): the metric's ceiling (perfect completions
 drawn on the true surface), and per method the cell precision / recall, their one-cell-tolerant
 versions and the completed points' distances to the true surface. ``--sweep`` sweeps the
@@ -34,14 +34,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from kdpe_gym.completion.checkpoints import load_model
-from kdpe_gym.completion.clouds import grid_centers, resample_to
-from kdpe_gym.completion.completers import HyperCompleter, completer_from_checkpoint
-from kdpe_gym.completion.data import CompletionDataset
-from kdpe_gym.completion.diagnostics import diagnose_dataset
-from kdpe_gym.completion.metrics import jaccard
-from kdpe_gym.completion.sources import SPLITS
-from kdpe_gym.completion.training import VOXEL_THRESHOLDS
+from kdpe_gym.grasping.completion.checkpoints import load_model
+from kdpe_gym.grasping.completion.clouds import grid_centers, resample_to
+from kdpe_gym.grasping.completion.completers import HyperCompleter, completer_from_checkpoint
+from kdpe_gym.grasping.completion.data import CompletionDataset
+from kdpe_gym.grasping.completion.diagnostics import diagnose_dataset
+from kdpe_gym.grasping.completion.metrics import jaccard
+from kdpe_gym.grasping.completion.sources import SPLITS
+from kdpe_gym.grasping.completion.training import VOXEL_THRESHOLDS
 
 
 def _samples(data: CompletionDataset, count: int):

@@ -30,8 +30,8 @@ import numpy as np
 
 import kdpe_gym  # noqa: F401  (registers the ids)
 from kdpe_gym.contracts.control import CONTROL_FREQUENCY_HZ
-from kdpe_gym.envs.global_rng import scoped_global_seed
 from kdpe_gym.registry import TASKS, TaskSpec
+from kdpe_gym.seeding import scoped_global_seed
 
 Stepper = Callable[[], None]
 

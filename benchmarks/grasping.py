@@ -6,7 +6,7 @@ the grasp. Records are appended to ``OUT/records.jsonl`` as they finish (a rerun
 ``--out`` skips the episodes already there), then the report prints, as Markdown:
 
 1. success per split and per object family with 95 % Wilson intervals, and the outcome
-   breakdown (:mod:`kdpe_gym.grasping.report`);
+   breakdown (:mod:`kdpe_gym.grasping.success`);
 2. speed medians: reset (drop + settle + depth + cloud, the object's scene already compiled;
    and the first reset of a model, which also compiles its scene), one grasp execution
    (``step``, for grasps that reach the physics), and the planner on the 2048-point partial
@@ -124,7 +124,7 @@ def speed_table(records: list[dict[str, Any]]) -> str:
 
 
 def main() -> None:
-    from kdpe_gym.envs.grasping.gripper import HANDS
+    from kdpe_gym.grasping.gripper import HANDS
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--episodes", type=int, default=200)

@@ -3,7 +3,8 @@
 Trains the ``cpu-image`` preset twice on an image dataset, side by side in one process — with
 its compact camera encoder and with LeRobot's ResNet-18 in its place (everything else equal:
 UNet, batch, crop, optimizer) — for ``--warmup`` + ``--steps`` steps each through
-``kdpe_gym.training.trainer.train``, on each of ``--data-paths`` (``memory``: frames decoded once
+``kdpe_gym.manipulation.training.trainer.train``, on each of ``--data-paths`` (``memory``: frames
+decoded once
 and windowed in memory; ``loader``: LeRobot's DataLoader decoding every sample, in-process unless
 ``--num-workers``), and times every step after the warm-up. It also times the DataLoader alone
 and, on each checkpoint, the sampling of one population (``--population`` trajectories, DDIM
@@ -27,7 +28,7 @@ os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 import torch
 
-from kdpe_gym.training.presets import TrainingPreset, get_preset
+from kdpe_gym.manipulation.training.presets import TrainingPreset, get_preset
 
 Clock = tuple[float, float]
 
@@ -46,8 +47,8 @@ def _median_intervals(stamps: list[Clock]) -> Clock:
 def data_seconds(dataset: Path, preset: TrainingPreset, batches: int) -> Clock:
     """Median (wall, CPU) seconds to fetch one training batch through LeRobot's DataLoader."""
     from kdpe_gym.contracts.features import OBS_ENV_STATE
-    from kdpe_gym.datasets.lerobot_io import action_chunk_timestamps, open_dataset
-    from kdpe_gym.training.trainer import build_config, dataset_meta
+    from kdpe_gym.manipulation.datasets.lerobot_io import action_chunk_timestamps, open_dataset
+    from kdpe_gym.manipulation.training.trainer import build_config, dataset_meta
 
     meta = dataset_meta(dataset)
     config = build_config(meta, preset, "cpu", observations="image")
@@ -76,7 +77,10 @@ def data_seconds(dataset: Path, preset: TrainingPreset, batches: int) -> Clock:
 
 def sample_seconds(checkpoint: Path, population: int, repeats: int) -> Clock:
     """Median (wall, CPU) seconds to sample ``population`` trajectories for one observation."""
-    from kdpe_gym.wrappers.sampler import DiffusionPopulationSampler, decision_generator
+    from kdpe_gym.manipulation.wrappers.sampler import (
+        DiffusionPopulationSampler,
+        decision_generator,
+    )
 
     sampler = DiffusionPopulationSampler.from_pretrained(checkpoint, "DDIM", 10)
     g = torch.Generator().manual_seed(0)
@@ -97,7 +101,7 @@ def train_seconds(
     dataset: Path, out: Path, preset: TrainingPreset, warmup: int, num_workers: int, data_path: str
 ) -> Clock:
     """Median (wall, CPU) seconds of the training steps after the first ``warmup``."""
-    from kdpe_gym.training.trainer import train
+    from kdpe_gym.manipulation.training.trainer import train
 
     stamps: list[Clock] = []
     train(
@@ -115,7 +119,7 @@ def train_seconds(
 
 def parameters(checkpoint: Path) -> tuple[int, int]:
     """(camera-encoder, total) parameters of a checkpoint."""
-    from kdpe_gym.wrappers.sampler import DiffusionPopulationSampler
+    from kdpe_gym.manipulation.wrappers.sampler import DiffusionPopulationSampler
 
     model = DiffusionPopulationSampler.from_pretrained(checkpoint).policy.diffusion
     count = lambda m: sum(p.numel() for p in m.parameters())  # noqa: E731

@@ -101,9 +101,9 @@ def run_rollouts(args: argparse.Namespace) -> list[dict[str, Any]]:
     """Experiment (a): each method on the same seeds, with the per-decision diagnostic."""
     from tqdm import tqdm
 
+    from kdpe_gym.manipulation.wrappers.policies import SelectionPolicy
+    from kdpe_gym.manipulation.wrappers.sampler import DiffusionPopulationSampler
     from kdpe_gym.selection import Bandwidths, make_selector
-    from kdpe_gym.wrappers.policies import SelectionPolicy
-    from kdpe_gym.wrappers.sampler import DiffusionPopulationSampler
 
     out = Path(args.out)
     rows = load_rows(out)
@@ -159,9 +159,9 @@ def run_probe(args: argparse.Namespace) -> list[dict[str, Any]]:
     """Experiment (c): on DP's visited states, every selector's pick for each (N, σ_pos)."""
     from tqdm import tqdm
 
+    from kdpe_gym.manipulation.wrappers.policies import SelectionPolicy
+    from kdpe_gym.manipulation.wrappers.sampler import DiffusionPopulationSampler
     from kdpe_gym.selection import Bandwidths, displacement_diagnostic, make_selector
-    from kdpe_gym.wrappers.policies import SelectionPolicy
-    from kdpe_gym.wrappers.sampler import DiffusionPopulationSampler
 
     out = Path(args.out)
     rows = load_rows(out)
@@ -230,7 +230,7 @@ def _short_pick_cells(rows: list[dict[str, Any]]) -> str:
 
 def rollout_table(rows: list[dict[str, Any]]) -> str:
     """Success, paired comparison with DP, and the diagnostic per method (Markdown)."""
-    from kdpe_gym.benchmark.statistics import paired_comparison, wilson_interval
+    from kdpe_gym.statistics import paired_comparison, wilson_interval
 
     methods = [m for m in METHOD_NAMES if any(r["method"] == m for r in rows)]
     lines = [

@@ -122,9 +122,9 @@ def _bench_setup(run: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
 
 
 def _policy(config: dict[str, Any], record: dict[str, Any], forcing=None):
+    from kdpe_gym.manipulation.wrappers.agents import cached_sampler
+    from kdpe_gym.manipulation.wrappers.policies import SelectionPolicy
     from kdpe_gym.selection import make_selector
-    from kdpe_gym.wrappers.agents import cached_sampler
-    from kdpe_gym.wrappers.policies import SelectionPolicy
 
     scheduler, _, steps = str(config.get("sampler", "ddim:10")).partition(":")
     sampler = cached_sampler(record["checkpoint"], scheduler.upper(), int(steps or 10), "cpu")

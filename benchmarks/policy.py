@@ -20,9 +20,9 @@ from pathlib import Path
 
 import torch
 
+from kdpe_gym.manipulation.training.presets import get_preset
+from kdpe_gym.manipulation.wrappers.sampler import DiffusionPopulationSampler, decision_generator
 from kdpe_gym.selection import make_selector
-from kdpe_gym.training.presets import get_preset
-from kdpe_gym.wrappers.sampler import DiffusionPopulationSampler, decision_generator
 
 STATE_DIM, ENV_STATE_DIM, ACTION_DIM = 9, 10, 10
 

@@ -12,10 +12,10 @@ from collections.abc import Sequence
 from kdpe_gym.errors import InputError
 
 COMMANDS: dict[str, str] = {
-    "collect": "kdpe_gym.datasets.commands",
-    "convert": "kdpe_gym.datasets.commands",
-    "export": "kdpe_gym.datasets.commands",
-    "train": "kdpe_gym.training.commands",
+    "collect": "kdpe_gym.manipulation.datasets.commands",
+    "convert": "kdpe_gym.manipulation.datasets.commands",
+    "export": "kdpe_gym.manipulation.datasets.commands",
+    "train": "kdpe_gym.manipulation.training.commands",
     "bench": "kdpe_gym.benchmark.commands",
     "report": "kdpe_gym.benchmark.commands",
     "main-job": "kdpe_gym.main_job",
@@ -24,11 +24,11 @@ COMMANDS: dict[str, str] = {
     "train-embedder": "kdpe_gym.retrieval.embedders.commands",
     "retrieval-alpha-sweep": "kdpe_gym.retrieval.methods.commands",
     "retrieval-examples": "kdpe_gym.retrieval.methods.commands",
-    "completion-data": "kdpe_gym.completion.commands",
-    "train-completion": "kdpe_gym.completion.commands",
-    "eval-completion": "kdpe_gym.completion.commands",
-    "completion-figures": "kdpe_gym.completion.commands",
-    "completion-report": "kdpe_gym.completion.commands",
+    "completion-data": "kdpe_gym.grasping.completion.commands",
+    "train-completion": "kdpe_gym.grasping.completion.commands",
+    "eval-completion": "kdpe_gym.grasping.completion.commands",
+    "completion-figures": "kdpe_gym.grasping.completion.commands",
+    "completion-report": "kdpe_gym.grasping.completion.commands",
 }
 """Sub-command -> the module that defines it (``register(subparsers)`` adds its parsers and
 sets ``func``, called with the parsed namespace and returning an exit code). Only the module of

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from kdpe_gym.envs.robosuite_logging import quiet_robosuite_logger
+from kdpe_gym.manipulation.envs.robosuite_logging import quiet_robosuite_logger
 
 QUALITIES = ("ph", "mh")
 
@@ -188,7 +188,7 @@ def collect_job(
     task: str, profile: str, episodes: int, seed: int, out: str, resume: bool, on_progress
 ) -> None:
     """A main-job collection: ``kdpe-gym collect`` with these arguments."""
-    from kdpe_gym.datasets.collect import CollectionConfig, collect
+    from kdpe_gym.manipulation.datasets.collect import CollectionConfig, collect
 
     config = CollectionConfig(task=task, profile=profile, episodes=episodes, seed=seed)
     collect(config, out, resume=resume, progress=False, on_progress=on_progress)
@@ -198,8 +198,8 @@ def train_job(
     dataset: str, out: str, steps: int, resume: bool, seed: int | None, on_progress
 ) -> None:
     """A main-job training: ``kdpe-gym train --preset cpu-small`` with these arguments."""
-    from kdpe_gym.training.presets import get_preset
-    from kdpe_gym.training.trainer import train
+    from kdpe_gym.manipulation.training.presets import get_preset
+    from kdpe_gym.manipulation.training.trainer import train
 
     preset = get_preset("cpu-small").with_overrides(steps=steps, seed=seed)
     train(
@@ -218,7 +218,7 @@ def run_main_job(
     """Run (or resume) every stage into ``out`` and return the Markdown report."""
     from kdpe_gym.benchmark.commands import run_bench
     from kdpe_gym.benchmark.config import PRESETS, BenchConfig, CheckpointSpec, SamplerSpec
-    from kdpe_gym.datasets.lerobot_io import is_complete
+    from kdpe_gym.manipulation.datasets.lerobot_io import is_complete
 
     out.mkdir(parents=True, exist_ok=True)
     task = settings.task
@@ -309,7 +309,7 @@ def run_main_job(
 def _finished(ckpt: Path, steps: int) -> bool:
     import json
 
-    from kdpe_gym.training.trainer import RUN_FILE
+    from kdpe_gym.manipulation.training.trainer import RUN_FILE
 
     run = ckpt / RUN_FILE
     if not run.exists():

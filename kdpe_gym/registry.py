@@ -6,8 +6,9 @@ yields two ids, the task and its colour-perturbed twin (``kdpe_gym/Lift-v0``,
 ``kdpe_gym/Lift-ColorShift-v0``), and names its language instruction, scripted expert and
 evaluation horizons; a row of another family (:class:`FamilyEnvSpec`) yields one id.
 
-Adding a robosuite task = its task class (``kdpe_gym.envs.tasks``) + its expert
-(``kdpe_gym.datasets.experts``) + one :class:`TaskSpec` row here. Adding an env family = its
+Adding a robosuite task = its task class (``kdpe_gym.manipulation.envs.tasks``) + its expert
+(``kdpe_gym.manipulation.datasets.experts``) + one :class:`TaskSpec` row here. Adding an env family
+= its
 env class + its :class:`FamilyEnvSpec` rows. Registration stores only strings, so
 ``import kdpe_gym`` imports neither robosuite nor MuJoCo nor torch.
 """
@@ -20,13 +21,20 @@ from typing import Any, ClassVar
 from kdpe_gym.errors import InputError
 
 NAMESPACE = "kdpe_gym"
-ROBOSUITE_ENTRY_POINT = "kdpe_gym.envs.robosuite_env:RobosuiteTaskEnv"
+ROBOSUITE_ENTRY_POINT = "kdpe_gym.manipulation.envs.robosuite_env:RobosuiteTaskEnv"
 ENTRY_POINT = ROBOSUITE_ENTRY_POINT  # the manipulation family's (kept for existing imports)
 
 MANIPULATION = "manipulation"
 GRASPING = "grasping"
 RETRIEVAL = "retrieval"
 FAMILIES: tuple[str, ...] = (MANIPULATION, GRASPING, RETRIEVAL)
+FAMILY_DECLARATIONS: dict[str, str] = {
+    MANIPULATION: "kdpe_gym.manipulation.family",
+    GRASPING: "kdpe_gym.grasping.family",
+    RETRIEVAL: "kdpe_gym.retrieval.family",
+}
+"""Each family's declaration module (its ``FAMILY``: methods, report, env defaults, options);
+the benchmark discovers the families through this table and imports none of them itself."""
 """The env families; the benchmark chooses its records' metrics and report layout by family."""
 
 
@@ -147,7 +155,7 @@ TASKS: tuple[TaskSpec, ...] = (
         robosuite_env="Lift",
         horizon=400,
         instruction="lift the cube",
-        expert="kdpe_gym.datasets.experts.lift:script",
+        expert="kdpe_gym.manipulation.datasets.experts.lift:script",
         mh_horizon=500,
         quick_horizon=300,
         perturbed_objects=("cube",),
@@ -158,7 +166,7 @@ TASKS: tuple[TaskSpec, ...] = (
         robosuite_env="PickPlaceCan",
         horizon=400,
         instruction="pick up the can and place it in its bin",
-        expert="kdpe_gym.datasets.experts.can:script",
+        expert="kdpe_gym.manipulation.datasets.experts.can:script",
         mh_horizon=500,
         perturbed_objects=("can",),
         perturbed_bodies=("Can_",),
@@ -170,7 +178,7 @@ TASKS: tuple[TaskSpec, ...] = (
         robosuite_env="NutAssemblySquare",
         horizon=400,
         instruction="fit the square nut onto the square peg",
-        expert="kdpe_gym.datasets.experts.square:script",
+        expert="kdpe_gym.manipulation.datasets.experts.square:script",
         mh_horizon=500,
         perturbed_objects=("square nut",),
         perturbed_bodies=("SquareNut_",),
@@ -181,7 +189,7 @@ TASKS: tuple[TaskSpec, ...] = (
         robosuite_env="ToolHang",
         horizon=700,
         instruction="insert the frame into the stand and hang the tool on it",
-        expert="kdpe_gym.datasets.experts.tool_hang:script",
+        expert="kdpe_gym.manipulation.datasets.experts.tool_hang:script",
         perturbed_objects=("frame", "tool"),
         # RoboMimic has no ToolHang mh. The ph expert takes ~620 of its 700 steps, and the
         # slowest mh tier moves at half its speed with pauses: they need up to twice as long.
@@ -197,57 +205,58 @@ TASKS: tuple[TaskSpec, ...] = (
         robosuite_env="Coffee",
         horizon=700,
         instruction="put the coffee pod into the machine and close the lid",
-        expert="kdpe_gym.datasets.experts.coffee:script",
+        expert="kdpe_gym.manipulation.datasets.experts.coffee:script",
         perturbed_objects=("coffee pod",),
         perturbed_bodies=("coffee_pod_",),
-        module="kdpe_gym.envs.tasks",
+        module="kdpe_gym.manipulation.envs.tasks",
     ),
     TaskSpec(
         name="StackThree",
         robosuite_env="StackThree",
         horizon=700,
         instruction="stack the three cubes",
-        expert="kdpe_gym.datasets.experts.stack_three:script",
+        expert="kdpe_gym.manipulation.datasets.experts.stack_three:script",
         perturbed_objects=("cube A", "cube B", "cube C"),
         perturbed_bodies=("cubeA_", "cubeB_", "cubeC_"),
-        module="kdpe_gym.envs.tasks",
+        module="kdpe_gym.manipulation.envs.tasks",
     ),
     TaskSpec(
         name="ThreePieceAssembly",
         robosuite_env="ThreePieceAssembly",
         horizon=700,
         instruction="assemble the three pieces",
-        expert="kdpe_gym.datasets.experts.three_piece_assembly:script",
+        expert="kdpe_gym.manipulation.datasets.experts.three_piece_assembly:script",
         perturbed_objects=("base", "piece 1", "piece 2"),
         perturbed_bodies=("base_", "piece_1_", "piece_2_"),
-        module="kdpe_gym.envs.tasks",
+        module="kdpe_gym.manipulation.envs.tasks",
     ),
     TaskSpec(
         name="Stack",
         robosuite_env="Stack",
         horizon=400,
         instruction="stack the red cube on the green cube",
-        expert="kdpe_gym.datasets.experts.stack:script",
+        expert="kdpe_gym.manipulation.datasets.experts.stack:script",
         mh_horizon=500,
         perturbed_objects=("cube A", "cube B"),
         perturbed_bodies=("cubeA_", "cubeB_"),
     ),
 )
 """Every manipulation task; append a row to add one (MimicGen rows name
-``module="kdpe_gym.envs.tasks"``). Lift's ``quick_horizon`` (300, 3.3x the mean length of the
+``module="kdpe_gym.manipulation.envs.tasks"``). Lift's ``quick_horizon`` (300, 3.3x the mean length
+of the
 scripted mh demos) keeps the main job inside its CPU budget."""
 
 FAMILY_ENVS: tuple[FamilyEnvSpec, ...] = (
     FamilyEnvSpec(
         name="GraspPartialView",
         family=GRASPING,
-        entry_point="kdpe_gym.envs.grasping.env:GraspPartialViewEnv",
+        entry_point="kdpe_gym.grasping.env:GraspPartialViewEnv",
         description="one object seen by a depth camera; the action is one 6-DoF grasp",
     ),
     FamilyEnvSpec(
         name="PersonalizedRetrieval",
         family=RETRIEVAL,
-        entry_point="kdpe_gym.envs.retrieval.env:PersonalizedRetrievalEnv",
+        entry_point="kdpe_gym.retrieval.env:PersonalizedRetrievalEnv",
         description="ConCon-Chi-style personalized text-to-image retrieval; one query a step",
     ),
 )
@@ -288,14 +297,6 @@ def instruction_for(task: str) -> str:
         if task in (spec.name, spec.robosuite_env, *spec.env_ids()):
             return spec.instruction
     return task
-
-
-def family_of(env_id: str) -> str:
-    """The family of a registered id (ids outside this package count as manipulation)."""
-    try:
-        return env_spec(env_id).family
-    except InputError:
-        return MANIPULATION
 
 
 def register_envs() -> None:

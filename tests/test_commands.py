@@ -38,13 +38,13 @@ def test_interruptible_sets_defaults_and_turns_ctrl_c_into_130(
     [
         (
             ["collect", "--task", "Lift", "--quiet"],
-            "kdpe_gym.datasets.commands",
+            "kdpe_gym.manipulation.datasets.commands",
             "collect",
             "every finished episode is kept",
         ),
         (
             ["completion-data", "--source", "primitives", "--quiet"],
-            "kdpe_gym.completion.data",
+            "kdpe_gym.grasping.completion.data",
             "generate_dataset",
             "finished work is kept",
         ),

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from kdpe_gym.benchmark.families import family_for_env
+from kdpe_gym.benchmark.families import family_for_env, family_spec
 from kdpe_gym.benchmark.methods import import_plugins, method_spec
 from kdpe_gym.errors import InputError, MissingInputError
 
@@ -216,6 +216,8 @@ class BenchConfig:
         if self.episodes < 1 or self.repeats < 1 or self.population < 1:
             raise InputError("episodes, repeats and population must all be at least 1")
         families = {self.family(c.task) for c in self.checkpoints}
+        for family in sorted(families):
+            family_spec(family).behaviour().check(self, family)
         for spec in specs:
             if families and spec.family not in families:
                 raise InputError(
@@ -293,23 +295,15 @@ class BenchConfig:
         """The env id of ``task`` (a name or an id), colour-shifted when ``perturbed``."""
         if "/" in task or ":" in task:
             return task
-        if family_for_env(f"kdpe_gym/{task}-v0") != "manipulation":
-            return f"kdpe_gym/{task}-v0"
-        suffix = "-ColorShift-v0" if perturbed else "-v0"
-        return f"kdpe_gym/{task}{suffix}"
+        hooks = family_spec(family_for_env(f"kdpe_gym/{task}-v0")).behaviour()
+        return hooks.env_id(task, _Perturbed(perturbed))
 
     def max_steps_for(self, column: CheckpointSpec) -> int | None:
-        """The horizon of ``column``'s episodes: ``max_steps``, else the task's mh horizon for
-        ``mh`` columns when ``mh_horizon`` is set, else ``None`` (the registered default)."""
-        if self.max_steps is not None:
-            return self.max_steps
-        if self.mh_horizon and column.quality.split("#")[0] == "mh":
-            from kdpe_gym.registry import TaskSpec, env_spec
-
-            row = env_spec(self.env_id(column.task))
-            if isinstance(row, TaskSpec):
-                return row.eval_horizon("mh")
-        return None
+        """The horizon of ``column``'s episodes, as its family decides (``--max-steps`` when
+        given; ``None``: the registered default)."""
+        env_id = self.env_id(column.task)
+        hooks = family_spec(family_for_env(env_id)).behaviour()
+        return hooks.max_steps(column.quality, env_id, self)
 
     @property
     def variant(self) -> str:
@@ -351,6 +345,17 @@ class BenchConfig:
         tmp = path.with_suffix(".tmp")
         tmp.write_text(json.dumps(self.to_json(), indent=2, sort_keys=True))
         tmp.replace(path)
+
+
+@dataclass(frozen=True)
+class _Perturbed:
+    """The one run setting a task's env id may depend on, before a config exists."""
+
+    perturbed: bool
+    obs_mode: str = "low_dim"
+    max_steps: int | None = None
+    mh_horizon: bool = False
+    population: int = 1
 
 
 PRESETS: dict[str, dict[str, Any]] = {

@@ -1,8 +1,7 @@
 """A run's report, rebuilt from its records: one section per env family, then the settings.
 
-Each family's section comes from its report module (:mod:`kdpe_gym.benchmark.families`): the
-manipulation family's is Table 8.1 (:mod:`kdpe_gym.benchmark.manipulation_report`), the grasping
-and retrieval families bring their own tables and plots. Around them this module adds what is
+Each family's section comes from its report module (its ``family.py``'s ``report_module``).
+Around them this module adds what is
 common: which cells are incomplete, the settings that produced the numbers, the videos.
 Everything is recomputed from ``records.jsonl``, so ``kdpe-gym report RUN_DIR`` reproduces it.
 """
@@ -16,13 +15,6 @@ from typing import Any
 
 from kdpe_gym.benchmark.config import BenchConfig
 from kdpe_gym.benchmark.families import family_for_env, family_spec
-from kdpe_gym.benchmark.manipulation_report import (  # noqa: F401  (re-exported)
-    build_cells,
-    column_label,
-    csv_table,
-    markdown_table,
-    wilson_interval,
-)
 from kdpe_gym.benchmark.methods import METHODS, import_plugins, method_label
 from kdpe_gym.benchmark.store import ResultStore
 from kdpe_gym.errors import InputError
@@ -51,13 +43,19 @@ def _stochastic(method: str) -> bool:
     return bool(spec and spec.stochastic)
 
 
+def _column(record: dict[str, Any]) -> str:
+    """A record's report column as its family labels it (records written before columns were
+    stored lack one)."""
+    return family_spec(family_for_env(record["env_id"])).behaviour().column_label(record)
+
+
 def settings_text(config: BenchConfig, records: list[dict[str, Any]]) -> str:
     """What produced the numbers: the protocol settings and the machine."""
     import torch
 
     wall = sum(r.get("wall_time", 0.0) for r in records)
     errors = sum(bool(r.get("error")) for r in records)
-    horizons = sorted({(column_label(r), r.get("max_steps")) for r in records}, key=str)
+    horizons = sorted({(r.get("column", ""), r.get("max_steps")) for r in records}, key=str)
     horizon_text = ", ".join(f"{c}: {h or 'task default'}" for c, h in horizons)
     lines = [
         f"- episodes per cell: {config.episodes} (env seeds {config.base_seed}..."
@@ -72,12 +70,9 @@ def settings_text(config: BenchConfig, records: list[dict[str, Any]]) -> str:
     if stochastic:
         names = ", ".join(method_label(m) for m in stochastic)
         lines.insert(1, f"- repeats of stochastic methods ({names}): {config.repeats}")
-    if any(family_for_env(r["env_id"]) == "manipulation" for r in records):
-        lines.insert(
-            2,
-            f"- population N: {config.population}; sampler: {config.sampler}; "
-            f"observations: {config.obs_mode}; variant: {config.variant}",
-        )
+    for family in dict.fromkeys(family_for_env(r["env_id"]) for r in records):
+        for line in reversed(family_spec(family).behaviour().settings_lines(config)):
+            lines.insert(2, line)
     if config.options:
         lines.insert(2, "- options: " + ", ".join(f"{k}={v}" for k, v in config.options.items()))
     if config.artifacts:
@@ -91,7 +86,7 @@ def write_report(run_dir: str | Path) -> str:
     store = ResultStore(run_dir)
     config = store.config()
     import_plugins(config.plugins)
-    records = [dict(r, column=r.get("column") or column_label(r)) for r in store.records()]
+    records = [dict(r, column=r.get("column") or _column(r)) for r in store.records()]
     if not records:
         raise InputError(f"{store.path} holds no records yet: run `kdpe-gym bench` first")
     run_dir = Path(run_dir)

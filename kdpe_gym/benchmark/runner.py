@@ -30,7 +30,6 @@ import torch
 from kdpe_gym.benchmark.config import BenchConfig, CheckpointSpec
 from kdpe_gym.benchmark.episode_guard import EpisodeGuard, raise_interrupt
 from kdpe_gym.benchmark.families import family_for_env, family_spec
-from kdpe_gym.benchmark.manipulation_report import column_label
 from kdpe_gym.benchmark.methods import method_spec
 from kdpe_gym.benchmark.plan import EpisodeSpec
 from kdpe_gym.contracts.agent import Agent, AgentContext
@@ -54,12 +53,13 @@ def env_kwargs(config: BenchConfig, spec: EpisodeSpec | None = None) -> dict[str
     """Keyword arguments of ``gym.make`` for one episode's column (or the run's defaults)."""
     kwargs: dict[str, Any] = {}
     env_ids = [spec.env_id] if spec else [config.env_id(t) for t in config.tasks]
-    family = family_for_env(env_ids[0])
-    kwargs.update(family_spec(family).env_kwargs)
-    if family == "manipulation" and all(e.startswith("kdpe_gym/") for e in env_ids):
-        kwargs["obs_mode"] = config.obs_mode
-    elif family == "manipulation":
-        kwargs.pop("action_mode", None)
+    family = family_spec(family_for_env(env_ids[0]))
+    kwargs.update(family.env_kwargs)
+    for key, value in family.behaviour().env_kwargs(env_ids, config).items():
+        if value is None:  # the family withdraws one of its defaults
+            kwargs.pop(key, None)
+        else:
+            kwargs[key] = value
     column = None
     if spec is not None:
         kwargs.update(dict(spec.env_kwargs))
@@ -173,7 +173,9 @@ def run_group(
     try:
         envs = list(venv.envs) if method.privileged else [None] * width
         agents = build_agents(specs[0], config, envs)
-        info_keys = family_spec(family_for_env(specs[0].env_id)).record_info_keys()
+        family = family_spec(family_for_env(specs[0].env_id))
+        info_keys = family.record_info_keys()
+        hooks = family.behaviour()
         horizon = env_kwargs(config, specs[0]).get("max_episode_steps") or registered_horizon(
             specs[0].env_id
         )
@@ -189,7 +191,7 @@ def run_group(
             assert spec is not None
             record = spec.to_dict()
             record.update(
-                column=column_label({**record, "variant": config.variant}),
+                column=hooks.column_label({**record, "variant": config.variant}),
                 variant=config.variant,
                 success=bool(info.get("success_any")) and not info.get("error"),
                 steps=int(info.get("steps") or 0),

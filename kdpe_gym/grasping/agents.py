@@ -29,9 +29,9 @@ from typing import Any
 import numpy as np
 
 from kdpe_gym.contracts.agent import AgentContext, SB3Predict
-from kdpe_gym.envs.grasping.gripper import Hand, get_hand
-from kdpe_gym.envs.grasping.scene import TABLE_TOP
+from kdpe_gym.grasping.gripper import Hand, get_hand
 from kdpe_gym.grasping.planner import GraspCandidate, PlannerConfig, plan_grasps
+from kdpe_gym.grasping.scene import TABLE_TOP
 
 ORACLE_POINTS = 8192
 """Ground-truth surface points the oracle plans on (the planner voxelises them at 3 mm)."""

@@ -45,13 +45,13 @@ on a point cloud with a hand model and labels them antipodal; it has no maintain
    centroid, depth the fingertips' depth as a fraction of the finger length, clearance
    ``min(1, (aperture − extent) / 20 mm)`` for the closing region's extent (room for error).
 
-Hand: :attr:`PlannerConfig.hand`, a :class:`~kdpe_gym.envs.grasping.gripper.Hand` — its
+Hand: :attr:`PlannerConfig.hand`, a :class:`~kdpe_gym.grasping.gripper.Hand` — its
 boxes (``hand.geometry``) and how far its pads advance while closing (``hand.kinematics``).
-The default is the Robotiq 2F-85 (:data:`~kdpe_gym.envs.grasping.gripper.ROBOTIQ_85`; GPD
+The default is the Robotiq 2F-85 (:data:`~kdpe_gym.grasping.gripper.ROBOTIQ_85`; GPD
 parameters: finger width 0.012, outer diameter 0.109, hand depth 0.045, hand height 0.022 m;
 palm 0.145 × 0.075 m behind the fingers); the Panda hand
-(:data:`~kdpe_gym.envs.grasping.gripper.PANDA`) has its own numbers (see
-:data:`~kdpe_gym.envs.grasping.gripper.PANDA_GEOMETRY`). The agents take the hand from the env
+(:data:`~kdpe_gym.grasping.gripper.PANDA`) has its own numbers (see
+:data:`~kdpe_gym.grasping.gripper.PANDA_GEOMETRY`). The agents take the hand from the env
 they act in, so their plans fit it.
 
 Candidates (:class:`GraspCandidate`) carry the grasp (centre, rotation, width and the env's
@@ -68,7 +68,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from kdpe_gym.envs.grasping.gripper import ROBOTIQ_85, Hand, HandGeometry
+from kdpe_gym.grasping.gripper import ROBOTIQ_85, Hand, HandGeometry
 
 PREGRASP_DISTANCE = 0.10
 """The env's pre-grasp offset (metres); the table check covers the hand there too."""

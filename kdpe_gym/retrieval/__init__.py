@@ -26,7 +26,7 @@ Metrics (``kdpe_gym.retrieval.metrics``)
   "hit@1", "hit@5", "hit@10"}``; ``mean_metrics(rows)`` → ``{"mRR", "mAP", "mAP@k", "R@k"}``;
   ``breakdowns(rows, queries, concepts)``; pessimistic ties (see the module).
 
-The env (``kdpe_gym.envs.retrieval.env.PersonalizedRetrievalEnv``, id
+The env (``kdpe_gym.retrieval.env.PersonalizedRetrievalEnv``, id
 ``kdpe_gym/PersonalizedRetrieval-v0``)
   ``gym.make(id, root=None | PATH, split="test", shots=5, seed=0, ...)``; one episode = one
   evaluation of a method over every query of the split.
@@ -65,3 +65,38 @@ Synthetic data (``kdpe_gym.retrieval.synthetic``)
   ``~/.cache/kdpe_gym/retrieval/synthetic-v0``) and ``ensure_default_dataset()`` (generate it
   there when absent) locate the default one.
 """
+
+from __future__ import annotations
+
+from kdpe_gym.lazy_exports import lazy_exports
+
+_M = "kdpe_gym.retrieval."
+_EXPORTS: dict[str, str] = {
+    "oracle_ceiling": _M + "ceilings",
+    **dict.fromkeys(
+        (
+            "Concept",
+            "ConConChiDataset",
+            "DatasetStatistics",
+            "ImagePool",
+            "Query",
+            "dataset_statistics",
+            "load_conconchi",
+            "load_image",
+        ),
+        _M + "datasets",
+    ),
+    **dict.fromkeys(("Embedder", "load_embedder", "train_embedder"), _M + "embedders"),
+    **dict.fromkeys(("PersonalizedRetrievalEnv", "decode_text", "encode_text"), _M + "env"),
+    **dict.fromkeys(
+        ("breakdowns", "ground_truth_ranks", "mean_metrics", "query_metrics"), _M + "metrics"
+    ),
+    **dict.fromkeys(("RECORD_INFO_KEYS", "report_markdown", "report_plots"), _M + "report"),
+    **dict.fromkeys(
+        ("SyntheticConfig", "generate_dataset", "load_training_pairs"), _M + "synthetic"
+    ),
+}
+"""Public name -> the module defining it."""
+
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

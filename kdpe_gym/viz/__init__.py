@@ -4,7 +4,8 @@ The Python API logs into any :class:`rerun.RecordingStream`, so it drops into yo
 
 - :func:`log_population` — all N trajectories of a decision as line strips with orientation
   frames and gripper states, coloured by a score, the chosen one highlighted;
-- :func:`log_decision_record` — a :class:`~kdpe_gym.wrappers.policies.DecisionRecord` as it is;
+- :func:`log_decision_record` — a :class:`~kdpe_gym.manipulation.wrappers.policies.DecisionRecord`
+as it is;
 - :func:`log_point_cloud` — a cloud with its colours or a per-point confidence;
 - :func:`log_grasps` — candidate grasps as gripper outlines, the chosen one highlighted;
 - :func:`replay_rollout` + :class:`RolloutLogger` — a policy rollout replayed from its seeds;

@@ -275,7 +275,7 @@ def _log_settings(stream, settings, layers) -> None:
 
 
 def _dataset(args: argparse.Namespace) -> int:
-    from kdpe_gym.datasets.lerobot_io import DatasetError
+    from kdpe_gym.manipulation.datasets.lerobot_io import DatasetError
     from kdpe_gym.viz.dataset import (
         dataset_task,
         load_demo_tracks,

@@ -40,7 +40,7 @@ class DemoTrack:
     Attributes:
         dataset: the dataset folder's name; episode_index: the episode in it.
         task: the episode's task text; profile, operator, skill_tier, seed, filters: its
-            kdpe-gym metadata (see :class:`kdpe_gym.datasets.lerobot_io.EpisodeInfo`).
+            kdpe-gym metadata (see :class:`kdpe_gym.manipulation.datasets.lerobot_io.EpisodeInfo`).
         eef: (T, 3) observed end-effector positions; opening: (T,) finger gap (metres).
         target: (T, 3) commanded positions; grip: (T,) commanded gripper (-1 open, +1 closed).
     """
@@ -74,7 +74,7 @@ class DemoTrack:
 
 def dataset_task(root: str | Path) -> str | None:
     """The task name a kdpe-gym collection was made for (``None`` for other datasets)."""
-    from kdpe_gym.datasets.lerobot_io import read_marker
+    from kdpe_gym.manipulation.datasets.lerobot_io import read_marker
 
     collection = read_marker(root).get("collection") or {}
     task = collection.get("task")
@@ -95,7 +95,7 @@ def load_demo_tracks(
     """
     from lerobot.utils.constants import ACTION, OBS_STATE
 
-    from kdpe_gym.datasets.lerobot_io import (
+    from kdpe_gym.manipulation.datasets.lerobot_io import (
         filtered_episode_indices,
         open_dataset,
         split_filters,

@@ -2,7 +2,8 @@
 
 :func:`run_grasp_episode` plays one episode of ``kdpe_gym/GraspPartialView-v0``: the depth
 camera's partial cloud, optionally its completion by a trained model (points with confidence,
-:mod:`kdpe_gym.completion`), the planner's candidate grasps on the completed cloud (or on the
+:mod:`kdpe_gym.grasping.completion`), the planner's candidate grasps on the completed cloud (or on
+the
 partial one), the best of them executed by the env, which renders the execution.
 :func:`log_grasp_episode` writes it with the generic logging API: ``world/object/partial``,
 ``world/object/completed`` (coloured by confidence), ``world/object/ground_truth``,
@@ -64,7 +65,7 @@ class GraspEpisode:
 def env_hand() -> HandGeometry:
     """The grasp env's Robotiq 2F-85 as :func:`~kdpe_gym.viz.logging.gripper_outline` draws
     it: its finger length, pad height and aperture, the centre at the pads' middle."""
-    from kdpe_gym.envs.grasping.gripper import HAND
+    from kdpe_gym.grasping.gripper import HAND
 
     return HandGeometry(
         depth=HAND.finger_depth,
@@ -105,7 +106,7 @@ def run_grasp_episode(
         completed = confidence = None
         cloud, viewpoint = partial, camera_pose[:3, 3]
         if completion is not None:
-            from kdpe_gym.completion.completers import completer_from_checkpoint
+            from kdpe_gym.grasping.completion.completers import completer_from_checkpoint
 
             result = completer_from_checkpoint(completion).complete(partial, seed=seed)
             completed, confidence = result.points, result.confidence

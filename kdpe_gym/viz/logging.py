@@ -42,7 +42,7 @@ from kdpe_gym.viz.colors import (
 from kdpe_gym.viz.population import PopulationView, trajectory_poses
 
 if TYPE_CHECKING:
-    from kdpe_gym.wrappers.policies import DecisionRecord
+    from kdpe_gym.manipulation.wrappers.policies import DecisionRecord
 
 LINE_RADIUS = 0.0015
 CHOSEN_RADIUS = 0.004
@@ -150,7 +150,8 @@ def log_decision_record(
     layout: ActionLayout | None = None,
     scale: ScoreScale | None = None,
 ) -> None:
-    """Log a :class:`~kdpe_gym.wrappers.policies.DecisionRecord` as the record keeps it.
+    """Log a :class:`~kdpe_gym.manipulation.wrappers.policies.DecisionRecord` as the record keeps
+    it.
 
     A record holds the last executed action of every member (the KDE's support) and the
     chosen member's executed actions, not the whole population: this draws the N last actions

@@ -1,6 +1,7 @@
 """One decision's population as something to draw: poses along every trajectory, and its scores.
 
-A :class:`~kdpe_gym.wrappers.policies.DecisionRecord` keeps only what the selector scored (the
+A :class:`~kdpe_gym.manipulation.wrappers.policies.DecisionRecord` keeps only what the selector
+scored (the
 last executed action of each member) and the executed actions of the chosen one. Drawing the
 population needs all N trajectories over the full horizon, so a :class:`PopulationView` holds
 them (the rollout replay captures them from the sampler, see :mod:`kdpe_gym.viz.rollout`), and

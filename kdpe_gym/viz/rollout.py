@@ -2,10 +2,12 @@
 
 :func:`replay_rollout` rebuilds the rollout a benchmark episode ran — same env seed, same
 diffusion noise per decision (``decision_generator(env seed, k)``), same selector seed — with
-the public :class:`~kdpe_gym.wrappers.policies.SelectionPolicy`. Nothing extra has to be stored
+the public :class:`~kdpe_gym.manipulation.wrappers.policies.SelectionPolicy`. Nothing extra has to
+be stored
 by the benchmark: the populations are captured on the way by :class:`PopulationCapture`, a
 sampler that hands every call to the checkpoint's sampler and keeps its result (a
-:class:`~kdpe_gym.wrappers.policies.DecisionRecord` keeps only the scored last actions).
+:class:`~kdpe_gym.manipulation.wrappers.policies.DecisionRecord` keeps only the scored last
+actions).
 
 :class:`RolloutLogger` writes what a researcher analysing the policy looks at, on the
 ``env_step`` timeline:
@@ -91,7 +93,8 @@ class PopulationCapture:
     """A population sampler that delegates to another and keeps the last population it drew.
 
     It changes nothing about sampling (same inputs, same generators, same outputs), so a
-    :class:`~kdpe_gym.wrappers.policies.SelectionPolicy` over it makes the same choices.
+    :class:`~kdpe_gym.manipulation.wrappers.policies.SelectionPolicy` over it makes the same
+    choices.
     """
 
     def __init__(self, sampler: Any) -> None:
@@ -177,9 +180,9 @@ def build_policy(settings: RolloutSettings, layout: ActionLayout | None = None):
 
     Returns ``(policy, capture)``.
     """
+    from kdpe_gym.manipulation.wrappers.policies import SelectionPolicy
+    from kdpe_gym.manipulation.wrappers.sampler import DiffusionPopulationSampler
     from kdpe_gym.selection import make_selector
-    from kdpe_gym.wrappers.policies import SelectionPolicy
-    from kdpe_gym.wrappers.sampler import DiffusionPopulationSampler
 
     sampler = DiffusionPopulationSampler.from_pretrained(
         settings.checkpoint, settings.scheduler, settings.steps, settings.device

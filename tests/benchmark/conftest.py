@@ -1,3 +1,3 @@
 """The benchmark tests use the tiny diffusion checkpoint of the wrapper tests."""
 
-from tests.wrappers.conftest import tiny_checkpoint  # noqa: F401
+from tests.manipulation.wrappers.conftest import tiny_checkpoint  # noqa: F401

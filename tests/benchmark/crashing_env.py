@@ -7,7 +7,7 @@ KDPECrashingReach-v0")`` works in spawned worker processes too.
 import gymnasium as gym
 import numpy as np
 
-from tests.wrappers.toy_env import TOY_HORIZON, ToyReachEnv
+from tests.manipulation.wrappers.toy_env import TOY_HORIZON, ToyReachEnv
 
 CRASH_ID = "KDPECrashingReach-v0"
 CRASH_STEP = 5

@@ -15,15 +15,17 @@ from pathlib import Path
 import pytest
 
 import tests.benchmark.crashing_env
-import tests.wrappers.toy_env  # noqa: F401  (registers the toy env)
+import tests.manipulation.wrappers.toy_env  # noqa: F401  (registers the toy env)
 from kdpe_gym.benchmark import BenchConfig, CheckpointSpec, ResultStore, run_benchmark
 from kdpe_gym.benchmark.plan import plan_episodes
-from kdpe_gym.benchmark.report import csv_table, markdown_table, wilson_interval, write_report
+from kdpe_gym.benchmark.report import write_report
 from kdpe_gym.benchmark.store import RunDirectoryError
 from kdpe_gym.cli import main
+from kdpe_gym.manipulation.report import csv_table, markdown_table
+from kdpe_gym.statistics import wilson_interval
 from tests.refusals import refused
 
-TOY = "tests.wrappers.toy_env:KDPEToyReach-v0"
+TOY = "tests.manipulation.wrappers.toy_env:KDPEToyReach-v0"
 CRASHING = "tests.benchmark.crashing_env:KDPECrashingReach-v0"
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -290,7 +292,8 @@ def test_a_checkpoint_that_does_not_fit_its_env_is_refused_before_any_episode(
     tiny_checkpoint, tmp_path, capsys
 ):
 
-    env_id = "tests.wrappers.toy_env:KDPEToyReachNoObject-v0"  # lacks the checkpoint's object
+    # lacks the checkpoint's object
+    env_id = "tests.manipulation.wrappers.toy_env:KDPEToyReachNoObject-v0"
     argv = ["bench", "--tasks", env_id, "--checkpoints", f"ph={tiny_checkpoint}"]
     argv += ["--methods", "kdpe", "--episodes", "2", "--population", "4", "--videos", "0"]
     err = refused([*argv, "--out", str(tmp_path / "run")], capsys)
@@ -301,7 +304,7 @@ def test_a_checkpoint_that_does_not_fit_its_env_is_refused_before_any_episode(
 
 @pytest.mark.parametrize("n", range(1, 31))
 def test_report_handles_all_success_and_all_failure_cells(n, tmp_path):
-    from kdpe_gym.benchmark.manipulation_report import bar_plot
+    from kdpe_gym.manipulation.report import bar_plot
 
     for success in (True, False):
         lo, hi = wilson_interval(n if success else 0, n)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from kdpe_gym.benchmark.episode_guard import EpisodeGuard, raise_interrupt
-from tests.wrappers.toy_env import ToyReachEnv
+from tests.manipulation.wrappers.toy_env import ToyReachEnv
 
 
 class _FailingStep(ToyReachEnv):

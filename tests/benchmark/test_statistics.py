@@ -8,7 +8,7 @@ from math import comb
 import numpy as np
 import pytest
 
-from kdpe_gym.benchmark.statistics import (
+from kdpe_gym.statistics import (
     compare_to_baseline,
     mcnemar_exact_p,
     paired_bootstrap_interval,

@@ -9,16 +9,16 @@ import pytest
 
 import kdpe_gym  # noqa: F401  (registers the ids)
 from kdpe_gym.contracts.agent import Agent, AgentContext
-from kdpe_gym.envs.grasping.gripper import PANDA, ROBOTIQ_85
 from kdpe_gym.grasping import OracleGrasp, PartialViewGrasp, PlannerConfig, empty_grasp
 from kdpe_gym.grasping.agents import build_oracle, build_partial
-from kdpe_gym.grasping.report import (
+from kdpe_gym.grasping.gripper import PANDA, ROBOTIQ_85
+from kdpe_gym.grasping.success import (
     RECORD_INFO_KEYS,
     cell_text,
     report_markdown,
     report_plots,
 )
-from tests.envs.grasping.conftest import box_set  # noqa: F401  (fixture)
+from tests.grasping.conftest import box_set  # noqa: F401  (fixture)
 
 ENV_ID = "kdpe_gym/GraspPartialView-v0"
 FAST = {"num_samples": 60}

@@ -13,7 +13,7 @@ import pytest
 import kdpe_gym  # noqa: F401  (registers the ids)
 from kdpe_gym.cli import main
 from kdpe_gym.grasping import OracleGrasp
-from tests.envs.grasping.conftest import object_pixels
+from tests.grasping.conftest import object_pixels
 
 ENV_ID = "kdpe_gym/GraspPartialView-v0"
 

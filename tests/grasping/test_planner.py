@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kdpe_gym.envs.grasping.objects import ModelInfo, ObjectModel, _finish, _frustum, box_model
 from kdpe_gym.grasping import PlannerConfig, PlannerInputError, plan_grasps, voxelize
+from kdpe_gym.grasping.objects import ModelInfo, ObjectModel, _finish, _frustum, box_model
 
 TABLE = 0.8
 COS20 = np.cos(np.radians(20))

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kdpe_gym.envs.grasping.gripper import HANDS
 from kdpe_gym.grasping import PlannerConfig, plan_grasps
+from kdpe_gym.grasping.gripper import HANDS
 
 REFERENCE = Path(__file__).parent / "data" / "planner_reference.npz"
 

@@ -10,14 +10,14 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
+from kdpe_gym.manipulation.wrappers.policies import SelectionPolicy
+from kdpe_gym.manipulation.wrappers.sampler import Population
 from kdpe_gym.selection import (
     ActionLayout,
     KDPESelector,
     displacement_diagnostic,
     member_displacements,
 )
-from kdpe_gym.wrappers.policies import SelectionPolicy
-from kdpe_gym.wrappers.sampler import Population
 
 # Dyadic numbers, so the tied members' distances are exactly equal in floating point.
 EEF = np.array([0.125, -0.25, 0.875])

@@ -12,7 +12,7 @@ import pytest
 
 from kdpe_gym.cli import main
 from kdpe_gym.viz.dataset import TIER_COLORS, load_demo_tracks
-from tests.training.synthetic_data import make_dataset
+from tests.manipulation.training.synthetic_data import make_dataset
 from tests.viz.recording_reader import read_recording, unpack_colors
 
 

@@ -12,10 +12,10 @@ from scipy.spatial import cKDTree
 from scipy.stats import spearmanr
 
 from kdpe_gym.cli import main
-from kdpe_gym.completion.training import train_completion
+from kdpe_gym.grasping.completion.training import train_completion
 from kdpe_gym.viz import ScoreScale
 from kdpe_gym.viz.grasp import grasp_episode_png, run_grasp_episode
-from tests.completion.conftest import tiny_preset
+from tests.grasping.completion.conftest import tiny_preset
 from tests.viz.recording_reader import read_recording, unpack_colors
 
 

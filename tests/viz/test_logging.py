@@ -7,6 +7,7 @@ import pytest
 import rerun as rr
 
 from kdpe_gym.errors import InputError
+from kdpe_gym.manipulation.wrappers.policies import DecisionRecord
 from kdpe_gym.viz import (
     ScoreScale,
     gripper_outline,
@@ -17,7 +18,6 @@ from kdpe_gym.viz import (
     score_population,
 )
 from kdpe_gym.viz.colors import CHOSEN_COLOR, packed_rgba
-from kdpe_gym.wrappers.policies import DecisionRecord
 from tests.viz.populations import two_mode_view
 from tests.viz.recording_reader import read_recording, unpack_colors
 

@@ -11,13 +11,13 @@ import pytest
 import rerun as rr
 
 import kdpe_gym.viz.commands as commands
-import tests.wrappers.toy_env  # noqa: F401  (registers the toy env)
+import tests.manipulation.wrappers.toy_env  # noqa: F401  (registers the toy env)
 from kdpe_gym.cli import main
 from kdpe_gym.errors import InputError
 from kdpe_gym.viz.recording import open_recording
 from tests.viz.recording_reader import read_recording
 
-TOY = "tests.wrappers.toy_env:KDPEToyReach-v0"
+TOY = "tests.manipulation.wrappers.toy_env:KDPEToyReach-v0"
 
 
 def _free_port() -> int:

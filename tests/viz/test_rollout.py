@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import tests.wrappers.toy_env  # noqa: F401  (registers the toy env)
+import tests.manipulation.wrappers.toy_env  # noqa: F401  (registers the toy env)
 from kdpe_gym.cli import main
 from kdpe_gym.selection import KDPESelector
 from kdpe_gym.viz import RolloutSettings, replay_rollout, score_population
@@ -13,7 +13,7 @@ from kdpe_gym.viz.colors import ScoreScale
 from kdpe_gym.viz.rollout import build_policy, make_env
 from tests.viz.recording_reader import read_recording, unpack_colors
 
-TOY = "tests.wrappers.toy_env:KDPEToyReach-v0"
+TOY = "tests.manipulation.wrappers.toy_env:KDPEToyReach-v0"
 
 
 def test_capturing_populations_changes_no_choice(tiny_checkpoint):
@@ -23,7 +23,7 @@ def test_capturing_populations_changes_no_choice(tiny_checkpoint):
     assert len(decisions) == 3  # steps 0, 8, 16
     assert [d.view.env_step for d in decisions] == [0, 8, 16]
     # the same policy without the capture, on the same seeds
-    from kdpe_gym.wrappers.policies import KDPEPolicy
+    from kdpe_gym.manipulation.wrappers.policies import KDPEPolicy
 
     env = make_env(settings)
     plain = KDPEPolicy.from_pretrained(tiny_checkpoint, population_size=5, seed=5)

@@ -32,9 +32,9 @@ import torch
 from torch.nn import functional as F
 
 from kdpe_gym.contracts.agent import SB3Predict
-from kdpe_gym.envs.retrieval.env import decode_text
 from kdpe_gym.errors import InputError
 from kdpe_gym.retrieval.embedders.protocol import Embedder
+from kdpe_gym.retrieval.env import decode_text
 from kdpe_gym.retrieval.methods.concept_tokens import (
     TokenConfig,
     encode_with_tokens,

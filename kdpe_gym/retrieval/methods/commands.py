@@ -64,8 +64,8 @@ def _examples(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     import kdpe_gym  # noqa: F401 - registers the env ids
-    from kdpe_gym.benchmark.methods import method_spec
     from kdpe_gym.contracts.agent import AgentContext
+    from kdpe_gym.contracts.family import method_spec
     from kdpe_gym.retrieval.methods.alpha_sweep import ENV_ID
     from kdpe_gym.retrieval.methods.examples import collect_examples, picture_path, plot_examples
 

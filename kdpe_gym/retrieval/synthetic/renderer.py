@@ -4,7 +4,7 @@ Each scene is its own MJCF model; compiling it and uploading it to the GPU conte
 ≈ 35 ms and a 224² frame ≈ 2 ms with software EGL, so one :class:`SceneRenderer` keeps a
 single ``mujoco.GLContext`` for the whole generation and creates only the per-model
 ``MjrContext``. Shadows, reflections and multisampling are off (the fast settings of
-``kdpe_gym.envs.rendering``; this module sits below ``envs`` and so does not import it).
+``kdpe_gym.rendering``; this module sits below ``envs`` and so does not import it).
 Nothing is simulated: ``mj_forward`` places the bodies, then the cameras render.
 """
 

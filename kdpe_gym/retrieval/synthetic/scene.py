@@ -413,7 +413,7 @@ def scene_xml(bodies: Sequence[Placed], room: Room, image_size: int) -> str:
     ET.SubElement(root, "compiler", angle="radian")
     visual = ET.SubElement(root, "visual")
     ET.SubElement(visual, "global", offwidth=str(image_size), offheight=str(image_size), fovy="40")
-    # The fast settings of kdpe_gym.envs.rendering: no multisampling (shadows and reflections
+    # The fast settings of kdpe_gym.rendering: no multisampling (shadows and reflections
     # are switched off on the scene by the renderer). Without shadows the shadow map is never
     # drawn, so it is not allocated either: MuJoCo's default 4096² map made each scene's
     # render context cost ≈ 45 ms of CPU instead of ≈ 9 ms.

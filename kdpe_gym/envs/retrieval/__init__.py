@@ -1,1 +1,0 @@
-"""The personalized-retrieval env family (``kdpe_gym/PersonalizedRetrieval-v0``)."""

@@ -1,1 +1,0 @@
-"""Tests of kdpe_gym.envs and kdpe_gym.registry."""

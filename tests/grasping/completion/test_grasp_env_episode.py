@@ -1,0 +1,72 @@
+"""One real episode of ``kdpe_gym/GraspPartialView-v0`` with the completion agents (tiny models
+trained for a few steps: this checks the wiring, not the quality), and the data source that
+reads the env's own views."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import kdpe_gym  # noqa: F401  (registers the env ids)
+from kdpe_gym.contracts.agent import AgentContext
+from kdpe_gym.grasping.completion.agents import build_hyper_confidence, build_varley
+from kdpe_gym.grasping.completion.grasp_source import GraspEnvSource
+from kdpe_gym.grasping.completion.training import train_completion
+from tests.grasping.completion.conftest import tiny_preset
+
+ENV_ID = "kdpe_gym/GraspPartialView-v0"
+
+
+def test_grasp_env_source_matches_what_the_env_shows() -> None:
+    sample = GraspEnvSource(num_points=256, complete_points=1024).sample("holdout_views", 5)
+    env = gym.make(ENV_ID, split="holdout_views", num_points=256)
+    obs, info = env.reset(seed=5)
+    assert (sample.model, sample.view) == (info["model_index"], info["view_index"])
+    np.testing.assert_array_equal(sample.partial, obs["points"])
+    frame = env.unwrapped.normalised_frame()
+    np.testing.assert_allclose(sample.frame.center, frame.center)
+    assert sample.frame.scale == pytest.approx(frame.scale)
+    normalised = sample.frame.to_normalised(sample.complete)
+    assert normalised.min() >= -0.5 - 1e-4 and normalised.max() <= 0.5 + 1e-4
+    env.close()
+
+
+@pytest.mark.slow
+def test_completion_agents_run_an_episode_and_report_completion_metrics(
+    tiny_dataset: Path, tmp_path: Path
+) -> None:
+    checkpoints = {}
+    for method in ("hyper", "varley"):
+        preset = tiny_preset(method, 2).with_overrides(model=tiny_preset(method).model)
+        checkpoints[method] = train_completion(
+            tiny_dataset, tmp_path / method, preset, progress=False
+        ).out
+    env = gym.make(ENV_ID, split="train", num_points=256)
+    for builder, method in ((build_hyper_confidence, "hyper"), (build_varley, "varley")):
+        context = AgentContext(
+            method=method,
+            artifact=str(checkpoints[method]),
+            options={"voxel_threshold": 0.3},
+            env=env,
+        )
+        agent = builder(context)
+        obs, info = env.reset(seed=3)
+        agent.reset(seed=3, info=info)
+        action = agent.act(obs)
+        assert action.shape == (10,) and action.dtype == np.float32
+        _, _, terminated, _, info = env.step(action)
+        assert terminated and info["outcome"] in (
+            "success",
+            "collision",
+            "missed",
+            "slipped",
+            "unstable",
+        )
+        stats = agent.episode_stats()
+        assert {"completion_seconds", "completed_points", "no_candidate"} <= set(stats)
+        if stats["completed_points"]:
+            assert 0.0 <= stats["jaccard"] <= 1.0
+    env.close()

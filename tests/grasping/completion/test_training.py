@@ -1,0 +1,123 @@
+"""Training: the query mix and labels, loss going down, resume = uninterrupted, bad input."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from safetensors.torch import load_file
+
+from kdpe_gym.errors import InputError
+from kdpe_gym.grasping.completion.checkpoints import WEIGHTS_FILE, load_model, read_config
+from kdpe_gym.grasping.completion.completers import completer_from_checkpoint
+from kdpe_gym.grasping.completion.presets import CompletionPreset, get_preset
+from kdpe_gym.grasping.completion.training import (
+    SAMPLING_THRESHOLDS,
+    label_voxels,
+    near_surface_labels,
+    sample_queries,
+    train_completion,
+)
+from tests.grasping.completion.conftest import tiny_preset
+
+
+def test_query_mix_and_near_surface_labels() -> None:
+    surface = torch.rand(1, 4000, 3) * torch.tensor([1.0, 1.0, 0.0]) - torch.tensor([0.5, 0.5, 0.0])
+    preset = tiny_preset("hyper")
+    queries = sample_queries(surface, 1000, preset, torch.Generator().manual_seed(0))
+    assert queries.shape == (1, 1000, 3) and queries.abs().max() <= 0.5
+    assert torch.all(queries[0, :500, 2] == 0)  # the first half lies on the surface (z = 0 here)
+    labels = near_surface_labels(queries, surface, torch.tensor([0.02]))
+    assert labels[0, :500].mean() > 0.95  # on-surface queries share a voxel with a surface point
+    far = queries[0, :, 2].abs() > 0.04  # two voxels away from the plane: never labelled
+    assert labels[0, far].sum() == 0
+
+
+def test_labels_use_the_reference_voxel_of_the_unit_cube_at_every_object_size() -> None:
+    # The reference code labels on a 200³ grid of the normalised cube (tolerance 0.005); a
+    # 5 mm world voxel divided by the object's scale was 1.0–4.1 metric cells on the env's
+    # objects, a band whose perfect model scores 0.39 Jaccard (measured; 0.91 at 0.005).
+    scales = np.array([0.05, 0.116, 0.19])
+    for name in ("cpu-small", "paper"):
+        voxels = label_voxels(get_preset("hyper", name), scales)
+        assert torch.allclose(voxels, torch.full((3,), 0.005, dtype=torch.float64))
+        assert float(voxels.max()) * 40 < 1.0  # thinner than one cell of the Jaccard's grid
+    surface = torch.tensor([[[0.001, 0.001, 0.001]]])  # one surface point
+    # on it, and 0.8 metric cells above it
+    queries = torch.tensor([[[0.002, 0.002, 0.002], [0.002, 0.002, 0.02]]])
+    thin = near_surface_labels(
+        queries, surface, label_voxels(get_preset("hyper", "cpu-small"), scales[:1])
+    )
+    assert thin.tolist() == [[1.0, 0.0]]
+    old = replace(get_preset("hyper", "cpu-small"), label_units="metres")
+    assert torch.allclose(label_voxels(old, scales), torch.from_numpy(0.005 / scales))
+    assert near_surface_labels(queries, surface, label_voxels(old, scales[:1])).tolist() == [
+        [1.0, 1.0]
+    ]
+
+
+def test_checkpoints_older_than_label_units_load_as_metres() -> None:
+    preset = get_preset("hyper", "cpu-small")
+    saved = preset.to_json()
+    assert CompletionPreset.from_json(saved) == preset
+    del saved["label_units"]
+    assert CompletionPreset.from_json(saved).label_units == "metres"
+    with pytest.raises(InputError, match="label units"):
+        replace(preset, label_units="inches")
+
+
+@pytest.mark.parametrize("method", ["hyper", "varley", "usn"])
+def test_resume_matches_an_uninterrupted_run(
+    method: str, tiny_dataset: Path, tmp_path: Path
+) -> None:
+    before = torch.random.get_rng_state()
+    full = train_completion(tiny_dataset, tmp_path / "full", tiny_preset(method, 4), progress=False)
+    train_completion(tiny_dataset, tmp_path / "part", tiny_preset(method, 2), progress=False)
+    resumed = train_completion(
+        tiny_dataset, tmp_path / "part", tiny_preset(method, 4), resume=True, progress=False
+    )
+    assert torch.equal(torch.random.get_rng_state(), before)
+    assert full.step == resumed.step == 4
+    a, b = (
+        load_file(str(tmp_path / "full" / WEIGHTS_FILE)),
+        load_file(str(tmp_path / "part" / WEIGHTS_FILE)),
+    )
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    model, preset, step = load_model(tmp_path / "full")
+    assert step == 4 and preset == tiny_preset(method, 4) and not model.training
+    # the cut-off calibrated on training shapes: the same for both runs, used by the completer
+    key = "sampling_threshold" if method == "hyper" else "voxel_threshold"
+    calibrations = [read_config(tmp_path / name)["calibration"] for name in ("full", "part")]
+    assert calibrations[0] == calibrations[1] and key in calibrations[0]
+    if method == "hyper":
+        assert calibrations[0][key] in SAMPLING_THRESHOLDS
+        completer = completer_from_checkpoint(tmp_path / "full")
+        assert completer.sampling.threshold == calibrations[0][key]
+
+
+def test_loss_goes_down(tiny_dataset: Path, tmp_path: Path) -> None:
+    preset = tiny_preset("varley", 30).with_overrides(save_every=10, lr=3e-3)
+    result = train_completion(tiny_dataset, tmp_path / "v", preset, progress=False)
+    history = json.loads((result.out / "training_log.json").read_text())
+    assert [h["step"] for h in history] == [10, 20, 30]
+    assert history[-1]["loss"] < 0.5 * history[0]["loss"]
+
+
+def test_existing_checkpoint_and_changed_preset_are_refused(
+    tiny_dataset: Path, tmp_path: Path
+) -> None:
+    train_completion(tiny_dataset, tmp_path / "c", tiny_preset("usn", 2), progress=False)
+    with pytest.raises(InputError, match="--resume"):
+        train_completion(tiny_dataset, tmp_path / "c", tiny_preset("usn", 2), progress=False)
+    with pytest.raises(InputError, match="same preset"):
+        train_completion(
+            tiny_dataset,
+            tmp_path / "c",
+            tiny_preset("usn", 4).with_overrides(lr=0.5),
+            resume=True,
+            progress=False,
+        )

@@ -1,0 +1,1 @@
+"""Tests of kdpe_gym.manipulation.envs and kdpe_gym.registry."""
