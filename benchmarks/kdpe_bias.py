@@ -1,5 +1,5 @@
 """KDPE's displacement bias on a checkpoint: rollouts with the diagnostic, and a probe over
-population size and position bandwidth (issue 13, experiments (a) and (c)).
+population size and position bandwidth (the displacement-bias experiments (a) and (c)).
 
 ``rollout`` runs each method on the same env seeds and diffusion noise (the benchmark's
 protocol: seeds ``base_seed + i``, noise from ``decision_generator``) and prints, per method,

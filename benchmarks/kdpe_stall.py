@@ -1,6 +1,6 @@
 """Why does KDPE time out where DP succeeds? Replay a bench run's episodes with per-decision
-records of the gripper and the hand, then branch the failures at single decisions (issue 13,
-the colour-shift time-outs).
+records of the gripper and the hand, then branch the failures at single decisions (the
+colour-shift time-outs).
 
 ``replay`` rebuilds each chosen (method, env seed) episode of a ``kdpe-gym bench`` run from its
 records and ``run.json`` (same env id, horizon, observation mode, checkpoint, sampler,

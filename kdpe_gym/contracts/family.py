@@ -106,10 +106,6 @@ class FamilyHooks:
                 f"--perturbed (the colour-shifted twin) applies to manipulation tasks, not to "
                 f"{family} tasks: leave it out"
             )
-        if settings.mh_horizon:
-            raise InputError(
-                f"--mh-horizon applies to manipulation tasks, not to {family} tasks: leave it out"
-            )
 
 
 @dataclass(frozen=True)

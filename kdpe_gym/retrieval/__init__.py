@@ -1,7 +1,7 @@
 """Personalized text-to-image retrieval (ConCon-Chi style): datasets, metrics, synthetic data.
 
-API note (stable; issue 17's embedders and methods build on it)
-================================================================
+API note (stable; the embedders and methods build on it)
+========================================================
 
 Datasets (``kdpe_gym.retrieval.datasets``)
   ``load_conconchi(root, split="test", support_split="train") -> ConConChiDataset`` reads a

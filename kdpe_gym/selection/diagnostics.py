@@ -2,7 +2,7 @@
 
 On mixed-quality data a density over the *last executed action* can favour the members that
 barely move: slow and pausing operators end their chunk near the current pose, so those end
-points pile up and their density is high (issue 13). This module measures that bias for any
+points pile up and their density is high. This module measures that bias for any
 selector, one decision at a time:
 
 - the displacement of member i is ‖p_i − p_eef‖, the distance between the position of its last
@@ -14,8 +14,8 @@ selector, one decision at a time:
   order and a population whose displacements are all equal gives every member the middle
   rank (N − 1) / 2;
 - the **normalised rank** rank / (N − 1) in [0, 1]; a selector that ignores displacement
-  averages 0.5 over many decisions, the thesis' KDPE on Lift mh about 0.26 (issue 13's
-  measurement). It is NaN for N = 1, where there is nothing to rank;
+  averages 0.5 over many decisions, KDPE on Lift mh about 0.26 (measured on a 3000-step
+  checkpoint). It is NaN for N = 1, where there is nothing to rank;
 - the population's displacement **spread**: median, inter-quartile range (75th − 25th
   percentile, linear interpolation) and the chosen member's displacement over that median.
 """

@@ -4,7 +4,7 @@ A density selector picks the population's densest mode. When the policy hesitate
 object, its population can hold two modes, "close the gripper now" and "keep the hand open",
 and if the open mode is the larger one a density selector keeps choosing it while a uniform
 draw (DP) picks the closing minority with probability equal to its share. This module measures
-that per decision, for any selector (issue 13, the colour-shift time-outs):
+that per decision, for any selector (it was written for the colour-shift time-outs):
 
 - member i **closes** when the gripper command of its last executed action exceeds
   ``threshold`` (robosuite: −1 open, +1 closed, so the default 0 is the midpoint); with several

@@ -11,7 +11,7 @@ the last action the robot will execute (thesis ch. 8).
 - :class:`TrKDPESelector` — the highest Markov trajectory log-density (eq. 8.7–8.10).
 - :class:`DirectionKDPESelector` — beyond the thesis: KDPE with every member's motion rescaled
   to the population's median length, so the density no longer favours members that barely
-  move (issue 13).
+  move.
 """
 
 from __future__ import annotations
@@ -198,7 +198,7 @@ class DirectionKDPESelector(_KernelSelector):
     On mixed-quality data the last actions of slow or pausing members pile up near the current
     pose, and the last actions of members heading in slightly different directions average
     towards it too, so the highest density sits on members that move less than typical
-    (issue 13 measured KDPE's picks at mean normalised displacement rank ≈ 0.26 on Lift mh,
+    (KDPE's picks were measured at mean normalised displacement rank ≈ 0.26 on Lift mh,
     against 0.5 for a uniform pick). This selector removes the length of the motion from the
     density: for member i with executed positions p_{i,1..T},
 

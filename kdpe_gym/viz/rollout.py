@@ -240,8 +240,9 @@ def replay_rollout(
         cloud_cameras: cameras whose RGB-D renders form the scene cloud, every ``cloud_every``
             decisions (``RolloutStep.captures``).
         image_size: (height, width) of those renders.
-        env, policy: an env and a ``(policy, capture)`` pair from :func:`build_policy` to use
-            instead of building them (the env is then not closed here).
+        env: an env to use instead of building one (it is then not closed here).
+        policy: a ``(policy, capture)`` pair from :func:`build_policy` to use instead of
+            building one.
     """
     if cloud_every < 1:
         raise InputError(f"cloud_every must be at least 1, got {cloud_every}")

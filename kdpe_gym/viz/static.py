@@ -116,7 +116,8 @@ def decision_png(
             neighbourhood.
         eef_path: (K, 3) end-effector positions up to the decision.
         margin: metres of scene shown around the executed slices and the end effector.
-        elevation, azimuth: the camera of the 3D panels (degrees, matplotlib's convention).
+        elevation: the camera elevation of the 3D panels (degrees, matplotlib's convention).
+        azimuth: the camera azimuth of the 3D panels (degrees, matplotlib's convention).
     """
     if not panels:
         raise InputError("a decision picture needs at least one panel")

@@ -21,6 +21,7 @@ from kdpe_gym.benchmark.plan import plan_episodes
 from kdpe_gym.benchmark.report import write_report
 from kdpe_gym.benchmark.store import RunDirectoryError
 from kdpe_gym.cli import main
+from kdpe_gym.errors import InputError
 from kdpe_gym.manipulation.report import csv_table, markdown_table
 from kdpe_gym.statistics import wilson_interval
 from tests.refusals import refused
@@ -391,8 +392,17 @@ def test_a_second_family_runs_through_the_same_runner(toy_reference, tmp_path):
         assert record["acts"] == record["guesses"] and record["error"] is None
     noisy = {r["repeat"]: r["abs_error"] for r in records if r["method"] == "toy-noisy"}
     assert len(set(noisy.values())) == 2  # repeats draw different noise
+    assert {r["column"] for r in records} == {"guess -"}  # the family's hooks name columns
     report = write_report(_run_dir_of(config, tmp_path, records))
     assert f"| toy-hint | {TOY_GUESS} -" in report and "mean abs error" in report
+    assert "- toy: hidden numbers in [-1, 1], four guesses" in report
+
+
+def test_a_setting_of_another_family_is_refused_in_one_line():
+    with pytest.raises(
+        InputError, match="--perturbed .* applies to manipulation tasks, not to toy"
+    ):
+        _toy_config(perturbed=True)
 
 
 def _run_dir_of(config: BenchConfig, tmp_path: Path, records: list[dict]) -> Path:

@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from kdpe_gym.benchmark.families import FamilySpec, register_family
+from kdpe_gym.benchmark.families import FamilyHooks, FamilySpec, register_family
 from kdpe_gym.benchmark.methods import MethodSpec, register_method
 from kdpe_gym.contracts.agent import AgentContext
 
@@ -121,9 +121,23 @@ def report_plots(records: list[dict[str, Any]], out_dir: Path) -> list[Path]:
     return [path]
 
 
+class ToyHooks(FamilyHooks):
+    """The toy family's say in a run: its own report columns and a settings line."""
+
+    def column_label(self, record: dict[str, Any]) -> str:
+        """``"guess <quality>"``."""
+        return f"guess {record['quality']}"
+
+    def settings_lines(self, settings) -> list[str]:
+        """What the toy family's numbers mean."""
+        return ["- toy: hidden numbers in [-1, 1], four guesses"]
+
+
 if GUESS_ID not in gym.registry:
     gym.register(GUESS_ID, entry_point=GuessEnv)
-register_family(FamilySpec(FAMILY, __name__, ("toy-hint",)), env_ids=(GUESS_ID,))
+register_family(
+    FamilySpec(FAMILY, __name__, ("toy-hint",), hooks=f"{__name__}:ToyHooks"), env_ids=(GUESS_ID,)
+)
 register_method(MethodSpec("toy-hint", "Hint", FAMILY, f"{__name__}:build_hint", artifact="none"))
 register_method(
     MethodSpec(

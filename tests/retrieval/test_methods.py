@@ -335,7 +335,7 @@ def vector_embedder() -> VectorImageEmbedder:
 
 def held_out_views_case(seed: int, concepts: int = 4, views: int = 6):
     """Concept c in view v looks like ``a_c + u_v``; every support shows views 0 and 1 (shared
-    by all concepts, like one photo session), the pool shows every concept in every view, and a
+    by all concepts, like one photo shoot), the pool shows every concept in every view, and a
     query's ground truth is its concept in the *held-out* views 2..5 (its own support views
     are left out of its pool)."""
     rng = np.random.default_rng(seed)

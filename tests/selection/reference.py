@@ -1,4 +1,4 @@
-"""An independent, deliberately naive float64 implementation of KDPE's kernel (SPEC §1).
+"""An independent, deliberately naive float64 implementation of KDPE's kernel (thesis eq. 8.3–8.5).
 
 Loops over pairs, scipy for the rotations: slow, but written straight from the equations so
 the vectorised implementation can be checked against it.

@@ -1,6 +1,6 @@
 """Named configurations of the three completion methods: ``paper`` and ``cpu-small``.
 
-``paper`` is the thesis' setting (SPEC §3): the reference sizes of each network, 16384 queries
+``paper`` is the thesis' setting (ch. 6): the reference sizes of each network, 16384 queries
 per shape, Adam 1e-4, batch 32, gradient clipping by value 1. ``cpu-small`` is sized to train a
 useful model on a 2-core CPU in minutes: narrower networks, fewer queries per shape, batch 8.
 The voxel baselines use a larger learning rate (1e-3) so that a thousand steps suffice;

@@ -3,7 +3,7 @@
 A :class:`ShapeSource` answers ``sample(split, seed)`` with a :class:`ShapeSample`: the observed
 partial cloud and the ground-truth surface of one (model, view), both in the world frame, the
 camera pose and the thesis' normalised frame of the complete object. The split protocol is the
-thesis' (SPEC §3): ``train`` (training models × training views), ``holdout_views`` (training
+thesis' (ch. 6): ``train`` (training models × training views), ``holdout_views`` (training
 models × views never used for training), ``holdout_models`` (models never used for training).
 
 - :class:`GraspEnvSource` reads them through the grasp environment

@@ -1,6 +1,6 @@
 """Train a completion model (HyperCompletion, Varley or USN) on a completion dataset.
 
-HyperCompletion (thesis ch. 6, SPEC §3): per shape, ``preset.queries`` query points — 50 % on
+HyperCompletion (thesis ch. 6): per shape, ``preset.queries`` query points — 50 % on
 the ground-truth surface, 40 % surface + N(0, 0.1²), 10 % uniform in the unit cube, clipped to
 ±0.5 — labelled 1 when the query's label voxel (``label_voxel`` = 0.005 of the unit cube, the
 reference code's ``tolerance``; :func:`label_voxels`) holds ground-truth points: the reference

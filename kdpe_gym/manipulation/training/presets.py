@@ -5,7 +5,7 @@ All train LeRobot's Diffusion Policy with absolute 10-D actions, horizon 16, two
 steps and eight executed actions. ``paper`` follows the thesis (Table 8.4: 80k steps, Adam 1e-4,
 betas (0.95, 0.999), weight decay 1e-6, DDPM with 100 steps). ``cpu-small`` is sized for a
 2-core CPU: a 4.6 M-parameter UNet (down_dims 64/128/256) trained for 3000 steps at batch 64,
-the configuration of SPEC §5's quick Lift trial (54/60 successes), evaluated with DDIM 10 steps.
+the configuration of a quick Lift trial (54/60 successes), evaluated with DDIM 10 steps.
 
 Each preset also sizes the ``transformer`` backbone
 (``kdpe_gym.manipulation.policies.diffusion_transformer``);

@@ -15,7 +15,7 @@ support embeddings and ``norm`` L2 normalisation:
   the text embedding of the query with each ``*`` replaced by that concept's description.
 - :class:`MeanImageMethod` (``image``): ``norm(mean_c proto(c))`` over the query's concepts.
 - :class:`ImageTextMethod` (``image-text``): ``norm((1 − α)·image + α·text(context))``, the
-  context being the query without its ``*``s (α = 0.5; the α sweep varies it, SPEC §4).
+  context being the query without its ``*``s (α = 0.5; the α sweep varies it, thesis ch. 7).
 - :class:`ConceptTokenMethod` (``token``): the query with each ``*`` replaced by the concept's
   learned token (:mod:`kdpe_gym.retrieval.methods.concept_tokens`).
 """

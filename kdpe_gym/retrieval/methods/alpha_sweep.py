@@ -3,7 +3,7 @@
 ``q = norm((1 − α)·mean concept image embedding + α·text embedding of the query without *)``,
 swept over α ∈ {0, 0.1, …, 1}, one env episode per α with the same seed (so the same support
 draw and query order). α = 0 retrieves by the concepts' looks alone, α = 1 by the context words
-alone. On ConCon-Chi mAP falls 74 % from its peak at α = 1 (SPEC §4): a benchmark free of
+alone. On ConCon-Chi mAP falls 74 % from its peak at α = 1 (thesis Fig. 7.5): a benchmark free of
 context bias cannot be solved from the context alone. :func:`context_only_drop` is that number.
 """
 

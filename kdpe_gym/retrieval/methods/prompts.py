@@ -2,7 +2,7 @@
 
 A query marks its concepts with ``*`` in the order of its concept ids ("``*`` in front of
 ``*``"). The text baselines put a description in each ``*``; the α probe embeds the query's
-context alone, the text with the ``*``s removed (SPEC §4, Fig. 7.5).
+context alone, the text with the ``*``s removed (thesis Fig. 7.5).
 """
 
 from __future__ import annotations

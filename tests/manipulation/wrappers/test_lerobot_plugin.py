@@ -17,14 +17,15 @@ from kdpe_gym.manipulation.wrappers.lerobot_plugin import KDPEGymEnvConfig, KDPE
 from kdpe_gym.manipulation.wrappers.lerobot_plugin.env_adapter import LeRobotObservationWrapper
 from tests.manipulation.wrappers.toy_env import TOY_HORIZON, ToyReachEnv
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 TOY = "tests.manipulation.wrappers.toy_env:KDPEToyReach-v0"
 PLUGIN = "kdpe_gym.manipulation.wrappers.lerobot_plugin"
+OLD_PLUGIN = "kdpe_gym.wrappers.lerobot_plugin"  # the previous release's path, still accepted
 
 
-def eval_args(checkpoint: Path, out: Path, selector: str) -> list[str]:
+def eval_args(checkpoint: Path, out: Path, selector: str, plugin: str = PLUGIN) -> list[str]:
     return [
-        f"--env.discover_packages_path={PLUGIN}",
+        f"--env.discover_packages_path={plugin}",
         "--env.type=kdpe_gym",
         f"--env.env_id={TOY}",
         "--policy.type=kdpe",
@@ -53,12 +54,13 @@ def test_lerobot_eval_runs_every_selector(tiny_checkpoint, tmp_path, monkeypatch
 
 
 @pytest.mark.slow
-def test_lerobot_eval_console_script_with_plugin(tiny_checkpoint, tmp_path):
+@pytest.mark.parametrize("plugin", [PLUGIN, OLD_PLUGIN])
+def test_lerobot_eval_console_script_with_plugin(tiny_checkpoint, tmp_path, plugin):
     out = tmp_path / "eval"
     exe = Path(sys.executable).with_name("lerobot-eval")
     env = {**os.environ, "PYTHONPATH": str(REPO), "HF_HUB_OFFLINE": "1"}
     result = subprocess.run(
-        [str(exe), *eval_args(tiny_checkpoint, out, "kdpe")],
+        [str(exe), *eval_args(tiny_checkpoint, out, "kdpe", plugin)],
         cwd=tmp_path,
         env=env,
         capture_output=True,

@@ -1,6 +1,6 @@
 """HyperCompletion: a PoinTr-style encoder and a hypernetwork that writes an implicit surface.
 
-The thesis' method (ch. 2 and 6; SPEC §3, after the HyperPCR reference implementation):
+The thesis' method (ch. 2 and 6, after the HyperPCR reference implementation):
 
 1. **DGCNN grouper**: EdgeConv layers over kNN graphs (k = 16) with farthest-point sampling of
    the partial cloud, 2048 → 512 → 128 point proxies, each with a 128-d local feature.

@@ -19,8 +19,9 @@ reproducible from those three values.
 ``operators("mh", pauses=False)`` gives the same six operators without hesitation pauses
 (:meth:`Operator.without_pauses`): their speed, jitter, missed grasps, detours and strategies
 are unchanged, to test whether pauses in the data drive KDPE's preference for members that
-barely move (issue 13). Skipping the pause draws shifts each episode's random stream, so such a
-demo is a different draw from the same operator, not the paused demo with its pauses cut out.
+barely move (see :mod:`kdpe_gym.selection.diagnostics`). Skipping the pause draws shifts each
+episode's random stream, so such a demo is a different draw from the same operator, not the
+paused demo with its pauses cut out.
 """
 
 from __future__ import annotations
