@@ -18,6 +18,7 @@ COMMANDS: dict[str, str] = {
     "train": "kdpe_gym.training.commands",
     "bench": "kdpe_gym.benchmark.commands",
     "report": "kdpe_gym.benchmark.commands",
+    "replay": "kdpe_gym.benchmark.commands",
     "main-job": "kdpe_gym.main_job",
     "view": "kdpe_gym.viz.commands",
     "retrieval-data": "kdpe_gym.retrieval.commands",

@@ -1,4 +1,4 @@
-"""``kdpe-gym bench`` and ``kdpe-gym report``."""
+"""``kdpe-gym bench``, ``kdpe-gym report`` and ``kdpe-gym replay``."""
 
 from __future__ import annotations
 
@@ -145,8 +145,22 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _replay(args: argparse.Namespace) -> int:
+    from kdpe_gym.benchmark.replay import replay_episode
+
+    result = replay_episode(
+        args.run_dir, args.episode, method=args.method, repeat=args.repeat, column=args.column
+    )
+    spec = result.spec
+    print(
+        f"{spec.method} repeat {spec.repeat} episode {spec.episode} of {spec.task} "
+        f"{spec.quality} (env seed {spec.env_seed}): {result.message}"
+    )
+    return 0 if result.identical else 1
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add ``bench`` and ``report`` to the ``kdpe-gym`` command line."""
+    """Add ``bench``, ``report`` and ``replay`` to the ``kdpe-gym`` command line."""
     defaults = BenchConfig.__dataclass_fields__
     bench = subparsers.add_parser(
         "bench",
@@ -229,6 +243,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     report.add_argument("run_dir", type=Path)
     report.set_defaults(func=_report)
+
+    replay = subparsers.add_parser(
+        "replay",
+        help="re-run one recorded benchmark episode and compare it with its record",
+        description="Replay one episode of RUN_DIR from the run's stored settings (run.json) "
+        "and compare the new record with the stored one, timing fields excluded. Prints "
+        "'identical' or the first differing field (for per-decision choices, the first "
+        "decision where the runs part); exit 0 when identical, 1 when they differ.",
+    )
+    replay.add_argument("run_dir", type=Path, help="a kdpe-gym bench --out directory")
+    replay.add_argument("--episode", type=int, required=True, help="the episode index (0, 1, …)")
+    replay.add_argument("--method", help="the episode's method (needed when the run has several)")
+    replay.add_argument("--repeat", type=int, help="the repeat of a stochastic method")
+    replay.add_argument("--column", help="a report column ('Lift ph') or a checkpoint path")
+    replay.set_defaults(func=_replay)
 
 
 __all__ = ["config_from_args", "register", "run_bench"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -15,7 +16,11 @@ class EpisodeSpec:
 
     ``env_seed`` is the scene (the same for every method); the diffusion noise of decision k is
     derived from (``env_seed``, k) by the policy, so it is shared by every method too;
-    ``selector_seed`` drives stochastic selectors and differs between repeats.
+    ``selector_seed`` drives stochastic selectors and differs between repeats. It depends on
+    the method and the repeat alone, and agents mix it with ``env_seed`` for each episode's
+    draws, so an episode's randomness follows from (``env_seed``, method, repeat): the scene
+    plays the same whether it is episode 3 of a run from seed 100000 or episode 0 of a run
+    from seed 100003.
     """
 
     task: str
@@ -47,10 +52,16 @@ class EpisodeSpec:
         return asdict(self)
 
 
-def selector_seed(base_seed: int, method: str, repeat: int) -> int:
-    """Seed of a stochastic selector's repeat: independent of the env and noise streams."""
-    tag = sum(ord(c) << (8 * i) for i, c in enumerate(method[:8]))
-    state = np.random.SeedSequence([base_seed, tag, repeat, 2]).generate_state(1)
+def selector_seed(method: str, repeat: int) -> int:
+    """Seed of a method's own randomness in one repeat, independent of the env and noise streams.
+
+    It depends on the full method name and the repeat only, never on the run's base seed or
+    the episode's place in the run: agents combine it with each episode's env seed, so a scene
+    replayed alone (``--base-seed S --episodes 1``) gets the draws it got inside a larger run.
+    """
+    digest = hashlib.sha256(method.encode("utf-8")).digest()
+    words = [int.from_bytes(digest[i : i + 4], "little") for i in range(0, 16, 4)]
+    state = np.random.SeedSequence([*words, int(repeat), 2]).generate_state(1)
     return int(state[0])
 
 
@@ -62,7 +73,7 @@ def plan_episodes(config: BenchConfig) -> list[EpisodeSpec]:
         env_id = config.env_id(ckpt.task)
         for method in config.methods:
             for repeat in range(config.repeats_for(method)):
-                seed = selector_seed(config.base_seed, method, repeat)
+                seed = selector_seed(method, repeat)
                 for episode in range(config.episodes):
                     specs.append(
                         EpisodeSpec(

@@ -20,6 +20,23 @@ from kdpe_gym.errors import InputError
 RECORDS = "records.jsonl"
 CONFIG = "run.json"
 
+TIMING_FIELDS: tuple[str, ...] = (
+    "wall_time",  # the runner: the episode's seconds, reset to last step
+    "plan_time",  # grasping planner agents: seconds of the plan
+    "planning_seconds",  # completion agents: seconds of the plan on the completed cloud
+    "completion_seconds",  # completion agents: seconds of the completion model
+    "pool_embedding_s",  # retrieval methods: seconds embedding (or fetching) the pool
+    "prepare_s",  # retrieval methods: seconds embedding the support and learning tokens
+)
+"""The record fields that measure time on the machine that ran the episode. They are the only
+fields that legitimately differ between two runs of one episode; every other field follows
+from the episode's spec and must agree bit for bit."""
+
+
+def without_timing(record: dict[str, Any]) -> dict[str, Any]:
+    """``record`` without its :data:`TIMING_FIELDS`, for comparing runs of the same episodes."""
+    return {k: v for k, v in record.items() if k not in TIMING_FIELDS}
+
 
 class RunDirectoryError(InputError):
     """The run directory cannot be used as asked (exists, different config, corrupt)."""

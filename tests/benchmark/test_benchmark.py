@@ -19,7 +19,7 @@ import tests.wrappers.toy_env  # noqa: F401  (registers the toy env)
 from kdpe_gym.benchmark import BenchConfig, CheckpointSpec, ResultStore, run_benchmark
 from kdpe_gym.benchmark.plan import plan_episodes
 from kdpe_gym.benchmark.report import csv_table, markdown_table, wilson_interval, write_report
-from kdpe_gym.benchmark.store import RunDirectoryError
+from kdpe_gym.benchmark.store import RunDirectoryError, without_timing
 from kdpe_gym.cli import main
 from tests.refusals import refused
 
@@ -43,8 +43,8 @@ def _config(checkpoint: Path, env_id: str = TOY, **overrides) -> BenchConfig:
 
 
 def _comparable(records: list[dict]) -> list[dict]:
-    """Records without wall times, in a canonical order."""
-    stripped = [{k: v for k, v in r.items() if k != "wall_time"} for r in records]
+    """Records without their timing fields, in a canonical order."""
+    stripped = [without_timing(r) for r in records]
     return sorted(stripped, key=lambda r: json.dumps(r, sort_keys=True))
 
 
@@ -162,6 +162,55 @@ def test_kill_and_resume_gives_the_uninterrupted_records(reference_run, tmp_path
     )
     assert _comparable(resumed) == _comparable(records)
     assert _comparable(resumed[: len(partial)]) == _comparable(partial)  # nothing rewritten
+
+
+def test_plan_seeds_follow_the_scene_not_the_base_seed(tiny_checkpoint):
+    wide = plan_episodes(_config(tiny_checkpoint, base_seed=100_000, episodes=5))
+    alone = plan_episodes(_config(tiny_checkpoint, base_seed=100_003, episodes=1))
+    scene = [s for s in wide if s.env_seed == 100_003]
+    assert len(scene) == len(alone) == 2 + 1 + 1 + 1  # dp twice, every other method once
+    for inside, single in zip(scene, alone, strict=True):
+        assert inside.episode == 3 and single.episode == 0
+        assert dataclasses.replace(inside, episode=0) == single
+    # the repeats of dp still draw differently, and methods do not share a selector seed
+    assert len({s.selector_seed for s in alone}) == len(alone)
+
+
+def test_a_scene_run_alone_gives_the_record_it_had_in_the_larger_run(reference_run, tmp_path):
+    config, _, records = reference_run
+    scene = config.base_seed + 2
+    alone = _run(dataclasses.replace(config, base_seed=scene, episodes=1), tmp_path / "alone")
+    inside = [r for r in records if r["env_seed"] == scene]
+    assert len(alone) == len(inside) == 5
+    assert {r["episode"] for r in alone} == {0} and {r["episode"] for r in inside} == {2}
+    # apart from the timing fields and the scene's index in its run, nothing differs
+    strip = lambda rs: _comparable([{**r, "episode": None} for r in rs])  # noqa: E731
+    assert strip(alone) == strip(inside)
+
+
+def test_replay_reproduces_a_dp_episode_and_names_the_decision_where_runs_part(
+    reference_run, tmp_path, capsys
+):
+    import shutil
+
+    _, out, _ = reference_run
+    run_dir = tmp_path / "run"
+    shutil.copytree(out, run_dir)
+    argv = ["replay", str(run_dir), "--method", "dp", "--repeat", "1", "--episode", "2"]
+    assert main(argv) == 0
+    assert capsys.readouterr().out.strip().endswith("identical")
+    assert main(["replay", str(run_dir), "--method", "tr-kdpe", "--episode", "0"]) == 0
+    capsys.readouterr()
+
+    store = ResultStore(run_dir)
+    edited = store.records()
+    target = next(r for r in edited if (r["method"], r["repeat"], r["episode"]) == ("dp", 1, 2))
+    assert len(target["choices"]) >= 2
+    target["choices"][1] = (target["choices"][1] + 1) % 4
+    store.path.write_text("".join(json.dumps(r, sort_keys=True) + "\n" for r in edited))
+    assert main(argv) == 1
+    printed = capsys.readouterr().out
+    assert "choices parts at decision 1" in printed and "identical" not in printed
 
 
 @pytest.mark.slow
