@@ -105,13 +105,15 @@ def test_more_workers_give_identical_records(reference_run, tmp_path):
     assert _comparable(_run(config, tmp_path / "w2", workers=2)) == _comparable(records)
 
 
-def test_parallel_processes_give_identical_records(reference_run, tmp_path):
+@pytest.mark.parametrize("workers", [1, 2])
+def test_parallel_processes_give_identical_records(reference_run, tmp_path, workers):
     config, _, records = reference_run
     out = tmp_path / "p2"
-    assert _comparable(_run(config, out, processes=2)) == _comparable(records)
+    got = _run(config, out, processes=2, workers=workers)
+    assert _comparable(got) == _comparable(records)
     # A resumed run with processes has nothing left to do and runs nothing twice.
     store = ResultStore.open(out, config, resume=True)
-    assert run_benchmark(config, store, progress=False, processes=2) == 0
+    assert run_benchmark(config, store, progress=False, processes=2, workers=workers) == 0
     assert len(store.records()) == len(records)
 
 
