@@ -13,10 +13,11 @@ venv:
 demo: venv
 	$(VENV)/bin/kdpe-gym main-job --out runs/main
 
-## test: install, then run the test suite and the linter
+## test: install, then run the linter, the docs build and the test suite
 test: venv
 	$(VENV)/bin/ruff check kdpe_gym tests benchmarks
 	$(VENV)/bin/ruff format --check kdpe_gym tests benchmarks
+	$(VENV)/bin/mkdocs build --strict
 	$(PY) -m pytest
 
 lint: venv
