@@ -18,26 +18,15 @@ from kdpe_gym.benchmark.replay import first_difference, replay_episode
 from kdpe_gym.benchmark.runner import run_group, set_torch_threads
 from kdpe_gym.benchmark.store import TIMING_FIELDS, without_timing
 from kdpe_gym.cli import main
+from tests.benchmark.test_benchmark import _toy_config as toy_config
 from tests.retrieval.test_methods import SIZE, embedder_spec, tiny_dataset  # noqa: F401
 
-TOY_GUESS = "tests.benchmark.toy_family:KDPEToyGuess-v0"
 GRASP = "kdpe_gym/GraspPartialView-v0"
 RETRIEVAL = "kdpe_gym/PersonalizedRetrieval-v0"
 
 
 def _toy_config(**overrides) -> BenchConfig:
-    values = dict(
-        tasks=(TOY_GUESS,),
-        checkpoints=(CheckpointSpec(task=TOY_GUESS, quality="-", path=""),),
-        methods=("toy-hint", "toy-noisy"),
-        episodes=3,
-        repeats=2,
-        videos=0,
-        threads=1,
-        plugins=("tests.benchmark.toy_family",),
-    )
-    values.update(overrides)
-    return BenchConfig(**values)
+    return toy_config(**{"episodes": 3, **overrides})
 
 
 def _grasp_config(**overrides) -> BenchConfig:

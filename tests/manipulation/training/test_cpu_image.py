@@ -137,3 +137,25 @@ def test_runs_saved_before_the_encoder_fields_resume(tmp_path):
         train(data, out, preset.with_overrides(crop_size=20), resume=True, progress=False)
     with pytest.raises(InputError, match=r"steps 3 -> 6.*a longer run is a new run"):
         train(data, out, preset.with_overrides(steps=6), resume=True, progress=False)
+
+
+@pytest.mark.slow
+def test_an_image_policy_benchmark_is_identical_in_every_layout(checkpoint, tmp_path):
+    """The image policy's records do not depend on processes, workers, a resume or a replay:
+    each slot's agent encodes and denoises one observation at a time, so no episode's
+    population is computed in a batch with another's (the camera encoder and the UNet's
+    convolutions round differently at other batch sizes)."""
+    from tests.benchmark.test_reproducibility import _assert_reproducible
+
+    config = BenchConfig(
+        tasks=(TOY,),
+        checkpoints=(CheckpointSpec(task=TOY, quality="ph", path=str(checkpoint)),),
+        methods=("dp", "kdpe"),
+        episodes=3,
+        repeats=1,
+        population=4,
+        videos=0,
+        threads=1,
+        env_kwargs={"obs_mode": "image", "cameras": (CAMERA,), "image_size": 32},
+    )
+    _assert_reproducible(config, tmp_path, [{"episode": 2, "method": "kdpe"}])
