@@ -155,6 +155,11 @@ class SamplerSpec:
 class BenchConfig:
     """Everything that determines a benchmark run's results, in any env family.
 
+    The engine reads the generic fields; ``population``, ``perturbed``, ``sampler``,
+    ``obs_mode`` and ``mh_horizon`` are the manipulation family's, read (and validated) by its
+    declaration as ``ManipulationOptions``; another family refuses those that do not apply to
+    it (``--perturbed``) in one line.
+
     Attributes:
         tasks: task names (``"Lift"`` → env id ``kdpe_gym/Lift-v0``) or full env ids
             (any id with ``/`` or ``:``, e.g. ``"my_pkg.envs:MyTask-v0"``).

@@ -99,13 +99,20 @@ class FamilyHooks:
         """Lines of the report's settings section about this family's own run settings."""
         return []
 
-    def check(self, settings: RunSettings, family: str) -> None:
-        """Refuse run settings that do not apply to this family (one line each)."""
+    def options(self, settings: RunSettings, family: str) -> Any:
+        """The family's typed options read from a run's settings, validated: one
+        :class:`~kdpe_gym.errors.InputError` line per setting that is wrong or does not apply
+        (``None`` for a family with no options of its own)."""
         if settings.perturbed:
             raise InputError(
                 f"--perturbed (the colour-shifted twin) applies to manipulation tasks, not to "
                 f"{family} tasks: leave it out"
             )
+        return None
+
+    def check(self, settings: RunSettings, family: str) -> None:
+        """Refuse run settings that do not apply to this family (one line each)."""
+        self.options(settings, family)
 
 
 @dataclass(frozen=True)

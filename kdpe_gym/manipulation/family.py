@@ -3,11 +3,59 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 from kdpe_gym.contracts.family import FamilyHooks, FamilySpec, MethodSpec, RunSettings
 from kdpe_gym.errors import InputError
 from kdpe_gym.registry import MANIPULATION, TaskSpec, env_spec
+
+OBS_MODES = ("low_dim", "image", "both")
+"""The env observation modes a policy can be evaluated on (``--obs-mode``)."""
+
+
+@dataclass(frozen=True)
+class ManipulationOptions:
+    """The manipulation family's run settings, validated.
+
+    Attributes:
+        population: trajectories sampled per decision (``--population``; N).
+        sampler: the denoising scheduler and steps (``--sampler``, e.g. ``ddim:10``).
+        obs_mode: the env observation mode the checkpoints were trained on (``--obs-mode``).
+        perturbed: evaluate on the colour-shifted twins (``--perturbed``).
+        mh_horizon: ``mh`` columns at the task's thesis mh horizon (``--no-mh-horizon`` off).
+        max_steps: one horizon for every column (``--max-steps``), or ``None``.
+    """
+
+    population: int
+    sampler: str
+    obs_mode: str
+    perturbed: bool
+    mh_horizon: bool
+    max_steps: int | None
+
+    def __post_init__(self) -> None:
+        if self.population < 1:
+            raise InputError(f"--population must be at least 1, got {self.population}")
+        if self.obs_mode not in OBS_MODES:
+            raise InputError(
+                f"--obs-mode must be one of {', '.join(OBS_MODES)}, got {self.obs_mode!r}"
+            )
+        if self.max_steps is not None and self.max_steps < 1:
+            raise InputError(f"--max-steps must be at least 1, got {self.max_steps}")
+
+    @classmethod
+    def of(cls, settings: RunSettings) -> ManipulationOptions:
+        """The options of a run (a ``BenchConfig`` or anything with its fields)."""
+        return cls(
+            population=int(settings.population),
+            sampler=str(getattr(settings, "sampler", "")),
+            obs_mode=str(settings.obs_mode),
+            perturbed=bool(settings.perturbed),
+            mh_horizon=bool(settings.mh_horizon),
+            max_steps=settings.max_steps,
+        )
+
 
 _SELECTION = "kdpe_gym.manipulation.wrappers.agents:build_selection_policy"
 
@@ -17,6 +65,10 @@ class ManipulationHooks(FamilyHooks):
     on (``--obs-mode``), the thesis' ``mh`` horizon (``--mh-horizon``) and report columns that
     name the variant."""
 
+    def options(self, settings: RunSettings, family: str = MANIPULATION) -> ManipulationOptions:
+        """The run's :class:`ManipulationOptions` (validated)."""
+        return ManipulationOptions.of(settings)
+
     def env_id(self, task: str, settings: RunSettings) -> str:
         """``kdpe_gym/<Task>-v0``, or its ``-ColorShift-v0`` twin when the run is perturbed."""
         return f"kdpe_gym/{task}{'-ColorShift-v0' if settings.perturbed else '-v0'}"
@@ -24,15 +76,16 @@ class ManipulationHooks(FamilyHooks):
     def env_kwargs(self, env_ids: list[str], settings: RunSettings) -> dict[str, Any]:
         """The observation mode for this package's tasks; foreign ids keep their own actions."""
         if all(e.startswith("kdpe_gym/") for e in env_ids):
-            return {"obs_mode": settings.obs_mode}
+            return {"obs_mode": self.options(settings).obs_mode}
         return {"action_mode": None}
 
     def max_steps(self, quality: str, env_id: str, settings: RunSettings) -> int | None:
         """``--max-steps``, else the task's thesis ``mh`` horizon for ``mh`` columns when
         ``--mh-horizon`` is set, else the registered horizon."""
-        if settings.max_steps is not None:
-            return settings.max_steps
-        if settings.mh_horizon and quality.split("#")[0] == "mh":
+        options = self.options(settings)
+        if options.max_steps is not None:
+            return options.max_steps
+        if options.mh_horizon and quality.split("#")[0] == "mh":
             try:
                 row = env_spec(env_id)
             except InputError:
@@ -49,14 +102,12 @@ class ManipulationHooks(FamilyHooks):
 
     def settings_lines(self, settings: RunSettings) -> list[str]:
         """The population, sampler, observation mode and variant of the run."""
-        variant = "colorshift" if settings.perturbed else "standard"
+        options = self.options(settings)
+        variant = "colorshift" if options.perturbed else "standard"
         return [
-            f"- population N: {settings.population}; sampler: {getattr(settings, 'sampler', '')}; "
-            f"observations: {settings.obs_mode}; variant: {variant}"
+            f"- population N: {options.population}; sampler: {options.sampler}; "
+            f"observations: {options.obs_mode}; variant: {variant}"
         ]
-
-    def check(self, settings: RunSettings, family: str) -> None:
-        """Every run setting applies to manipulation."""
 
 
 FAMILY = FamilySpec(
