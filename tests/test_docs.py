@@ -102,10 +102,15 @@ def _table_after(text: str, first_row: str) -> str:
 
 def methods_table_markdown() -> str:
     """The methods table of the README and the docs' home page, from the families' declarations."""
-    from kdpe_gym.contracts.family import METHODS
+    import importlib
 
+    from kdpe_gym.registry import FAMILY_DECLARATIONS
+
+    # the package's own families only (a plug-in imported by another test adds its methods to
+    # the global registry, not to the README)
+    declared = [importlib.import_module(m).FAMILY for m in FAMILY_DECLARATIONS.values()]
     lines = ["| method | label | family | description |", "|---|---|---|---|"]
-    for spec in METHODS.values():
+    for spec in (method for family in declared for method in family.methods):
         lines.append(f"| `{spec.name}` | {spec.label} | {spec.family} | {spec.description} |")
     return "\n".join(lines)
 

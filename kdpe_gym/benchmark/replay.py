@@ -17,11 +17,11 @@ from pathlib import Path
 from typing import Any
 
 from kdpe_gym.benchmark.config import BenchConfig
+from kdpe_gym.benchmark.families import family_for_env, family_spec
 from kdpe_gym.benchmark.plan import EpisodeSpec, plan_episodes
 from kdpe_gym.benchmark.runner import run_group, set_torch_threads
 from kdpe_gym.benchmark.store import CONFIG, TIMING_FIELDS, ResultStore, record_key
 from kdpe_gym.errors import InputError
-from kdpe_gym.manipulation.report import column_label
 
 PER_DECISION_FIELDS: tuple[str, ...] = ("choices",)
 """Record fields holding one entry per decision of the episode (the chosen member of each
@@ -103,7 +103,8 @@ def select_spec(
     (``column`` is a report column label, e.g. ``"Lift ph"``, or a checkpoint path)."""
 
     def fits(spec: EpisodeSpec) -> bool:
-        label = column_label({**spec.to_dict(), "variant": config.variant})
+        hooks = family_spec(family_for_env(spec.env_id)).behaviour()
+        label = hooks.column_label({**spec.to_dict(), "variant": config.variant})
         return (
             spec.episode == episode
             and (method is None or spec.method == method)

@@ -67,7 +67,7 @@ def env_kwargs(config: BenchConfig, spec: EpisodeSpec | None = None) -> dict[str
     max_steps = config.max_steps_for(column) if column else config.max_steps
     if max_steps is not None and "max_episode_steps" not in kwargs:  # a column's own wins
         kwargs["max_episode_steps"] = max_steps
-    if config.videos > 0 and family_spec(family).videos:
+    if config.videos > 0 and family.videos:
         kwargs["render_mode"] = "rgb_array"
     kwargs.update(config.env_kwargs)
     return kwargs
