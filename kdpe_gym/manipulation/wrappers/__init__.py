@@ -8,19 +8,7 @@ modules
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:
-    from kdpe_gym.manipulation.wrappers.observations import LayoutMismatchError, ObservationAdapter
-    from kdpe_gym.manipulation.wrappers.policies import (
-        DPPolicy,
-        KDPEOODPolicy,
-        KDPEPolicy,
-        SelectionPolicy,
-        TrKDPEPolicy,
-    )
-    from kdpe_gym.manipulation.wrappers.sampler import DiffusionPopulationSampler
+from kdpe_gym.lazy_exports import lazy_exports
 
 _EXPORTS: dict[str, str] = {
     "SelectionPolicy": "kdpe_gym.manipulation.wrappers.policies",
@@ -44,18 +32,4 @@ __all__ = [
     "SelectionPolicy",
     "TrKDPEPolicy",
 ]
-
-
-def __getattr__(name: str) -> Any:
-    """Import the module defining ``name`` on first access (PEP 562) and cache the value."""
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    """The module's own names plus the lazily exported ones."""
-    return sorted({*globals(), *_EXPORTS})
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

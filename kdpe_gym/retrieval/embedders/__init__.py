@@ -11,25 +11,21 @@ dual encoder (trained offline by ``kdpe-gym train-embedder``) and an open_clip a
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from kdpe_gym.lazy_exports import lazy_exports
 
 # Lazy exports: ``kdpe-gym --help`` imports the command module, which must not pay for torch and
 # open_clip.
-_EXPORTS = {
-    "PRESETS": "presets",
-    "EmbedderPreset": "presets",
-    "get_preset": "presets",
-    "Embedder": "protocol",
-    "load_embedder": "loading",
-    "CaptionedImages": "training",
-    "train_embedder": "training",
+_M = "kdpe_gym.retrieval.embedders."
+_EXPORTS: dict[str, str] = {
+    "PRESETS": _M + "presets",
+    "EmbedderPreset": _M + "presets",
+    "get_preset": _M + "presets",
+    "Embedder": _M + "protocol",
+    "load_embedder": _M + "loading",
+    "CaptionedImages": _M + "training",
+    "train_embedder": _M + "training",
 }
+"""Public name -> the module defining it."""
 
 __all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    if name not in _EXPORTS:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
