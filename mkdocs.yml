@@ -66,6 +66,7 @@ nav:
       - experiments/2026-12-16-colour-shift-image-policies.md
       - experiments/2026-12-16-completion-diagnosis.md
       - experiments/2026-12-16-retrieval-ceilings.md
+      - experiments/2026-12-18-completion-overfit.md
   - API reference:
       - api/index.md
       - api/manipulation.md
