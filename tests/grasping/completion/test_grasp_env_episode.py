@@ -70,3 +70,28 @@ def test_completion_agents_run_an_episode_and_report_completion_metrics(
         if stats["completed_points"]:
             assert 0.0 <= stats["jaccard"] <= 1.0
     env.close()
+
+
+@pytest.mark.slow
+def test_a_completion_benchmark_is_identical_in_every_layout(
+    tiny_dataset: Path, tmp_path: Path
+) -> None:
+    """A grasp benchmark with a completion model gives the same records with 1 or 2 processes
+    and workers, after a resume and when an episode is replayed alone (Monte-Carlo dropout and
+    the sampler's start points are seeded from the episode, not from a process's history)."""
+    from kdpe_gym.benchmark import BenchConfig, CheckpointSpec
+    from tests.benchmark.test_reproducibility import _assert_reproducible
+
+    preset = tiny_preset("hyper", 2).with_overrides(model=tiny_preset("hyper").model)
+    model = train_completion(tiny_dataset, tmp_path / "hyper", preset, progress=False).out
+    config = BenchConfig(
+        tasks=(ENV_ID,),
+        checkpoints=(CheckpointSpec(task=ENV_ID, quality="-", path=""),),
+        methods=("hyper", "hyper-confidence"),
+        episodes=3,
+        videos=0,
+        threads=1,
+        env_kwargs={"num_points": 256},
+        artifacts=(("hyper", str(model)), ("hyper-confidence", str(model))),
+    )
+    _assert_reproducible(config, tmp_path / "runs", [{"episode": 1, "method": "hyper"}])
