@@ -155,26 +155,83 @@ class FamilySpec:
         return getattr(importlib.import_module(module), name)()
 
 
-FAMILY_SPECS: dict[str, FamilySpec] = {}
+class _DeclaredRegistry(dict):
+    """A name → row table that imports the families' declaration modules on first use, so that
+    importing a ``family.py`` (which imports this module) never runs into itself."""
+
+    def _ready(self) -> None:
+        _load_declared_families()
+
+    def __getitem__(self, key):
+        self._ready()
+        return super().__getitem__(key)
+
+    def __contains__(self, key: object) -> bool:
+        self._ready()
+        return super().__contains__(key)
+
+    def __iter__(self):
+        self._ready()
+        return super().__iter__()
+
+    def __len__(self) -> int:
+        self._ready()
+        return super().__len__()
+
+    def __repr__(self) -> str:
+        self._ready()
+        return super().__repr__()
+
+    def __eq__(self, other: object) -> bool:
+        self._ready()
+        return super().__eq__(other)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def get(self, key, default=None):
+        """``dict.get`` after the declared families are loaded."""
+        self._ready()
+        return super().get(key, default)
+
+    def keys(self):
+        """``dict.keys`` after the declared families are loaded."""
+        self._ready()
+        return super().keys()
+
+    def values(self):
+        """``dict.values`` after the declared families are loaded."""
+        self._ready()
+        return super().values()
+
+    def items(self):
+        """``dict.items`` after the declared families are loaded."""
+        self._ready()
+        return super().items()
+
+
+FAMILY_SPECS: dict[str, FamilySpec] = _DeclaredRegistry()
 """Every family by name (the registry's, then plug-ins')."""
 
-METHODS: dict[str, MethodSpec] = {}
+METHODS: dict[str, MethodSpec] = _DeclaredRegistry()
 """Every method by name, in report order within each family."""
 
 _PLUGIN_ENV_FAMILIES: dict[str, str] = {}
+_LOADING = {"started": False}
 
 
 def register_method(spec: MethodSpec) -> None:
     """Add a method (from a plug-in module); registering the same row again is a no-op."""
-    existing = METHODS.get(spec.name)
+    _load_declared_families()
+    existing = dict.get(METHODS, spec.name)
     if existing is not None and existing != spec:
         raise ValueError(f"method {spec.name!r} is already registered as {existing}")
-    METHODS[spec.name] = spec
+    dict.__setitem__(METHODS, spec.name, spec)
 
 
 def register_family(spec: FamilySpec, env_ids: tuple[str, ...] = ()) -> None:
     """Add a family (and its methods) and the env ids that belong to it."""
-    FAMILY_SPECS[spec.name] = spec
+    _load_declared_families()
+    dict.__setitem__(FAMILY_SPECS, spec.name, spec)
     for method in spec.methods:
         register_method(method)
     for env_id in env_ids:
@@ -182,6 +239,10 @@ def register_family(spec: FamilySpec, env_ids: tuple[str, ...] = ()) -> None:
 
 
 def _load_declared_families() -> None:
+    """Register the families of ``registry.FAMILY_DECLARATIONS`` (once, on first use)."""
+    if _LOADING["started"]:
+        return
+    _LOADING["started"] = True
     for module in FAMILY_DECLARATIONS.values():
         register_family(importlib.import_module(module).FAMILY)
 
@@ -239,6 +300,3 @@ def import_plugins(modules: tuple[str, ...] | list[str]) -> None:
             importlib.import_module(module)
         except ImportError as err:
             raise InputError(f"cannot import plug-in module {module!r}: {err}") from err
-
-
-_load_declared_families()

@@ -51,3 +51,28 @@ def test_hooks_name_the_twin_ids_the_observation_mode_and_the_mh_horizon() -> No
     assert hooks.max_steps("mh", "kdpe_gym/Lift-v0", _settings(mh_horizon=False)) is None
     assert hooks.max_steps("ph", "kdpe_gym/Lift-v0", _settings(max_steps=40)) == 40
     assert "population N: 16; sampler: ddim:10" in hooks.settings_lines(_settings())[0]
+
+
+@pytest.mark.parametrize(
+    "first",
+    [
+        "kdpe_gym.manipulation.family",
+        "kdpe_gym.grasping.family",
+        "kdpe_gym.retrieval.family",
+        "kdpe_gym.contracts.family",
+    ],
+)
+def test_any_declaration_can_be_imported_first(first: str) -> None:
+    """A family's declaration imports the registry module, which finds every declaration on
+    first use: importing one of them first must not run into itself."""
+    import subprocess
+    import sys
+
+    code = (
+        f"import {first}\n"
+        "from kdpe_gym.contracts.family import FAMILY_SPECS, METHODS\n"
+        "print(sorted(FAMILY_SPECS), len(METHODS))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "['grasping', 'manipulation', 'retrieval'] 17"
