@@ -52,9 +52,15 @@ slide straight (no advance).
 Numbers of the 2F-85 as modelled (metres, measured on this model by forward kinematics and ray
 casts, and used by the planner through ``ROBOTIQ_85.geometry``, also exported as :data:`HAND`):
 aperture 0.085 between the pads' faces, pads 0.0335 long × 0.020 wide, fingers 0.012 thick (pad,
-fingertip and inner-finger link), free finger length in front of the inner knuckles and palm
-0.045, palm/knuckle block ±0.0725 along the closing axis and ±0.0375 along the hand axis, pad
-centres 0.130 (open) to 0.144 (shut) in front of the hand's base.
+fingertip and inner-finger link), fingertips' front 0.01875 ahead of the pads' centre (the
+fingertip reaches 2 mm beyond the pad), free finger length 0.043 in front of the inner knuckles
+and palm (the knuckle links slope toward the pads: fully open, they are 43.4 mm behind the
+fingertips' front beside the pads and 57 mm on the centre line), palm/knuckle block ±0.0725
+along the closing axis and ±0.0375 along the hand axis, pad centres 0.130 (open) to 0.144
+(shut) in front of the hand's base. The fingertip front and free length are checked against
+the MJCF by ray casts (:func:`kdpe_gym.grasping.scene.measure_hand_front`). Not modelled: the
+outer knuckles flare outward beyond the fingers' lanes (from 8.6 mm behind the fingertips at
+the lane's outer edge to the palm's depth at ±0.0725), where the boxes have palm only.
 
 The Panda's numbers (metres, read from robosuite's MJCF and the bounds of its collision meshes
 ``hand.stl`` and ``finger.stl`` as MuJoCo places them, see :data:`PANDA_GEOMETRY`): aperture
@@ -138,14 +144,14 @@ class HandGeometry:
 
     max_width: float = 0.085
     finger_width: float = 0.012
-    finger_depth: float = 0.045
+    finger_depth: float = 0.043
     pad_length: float = 0.0335
     finger_half_height: float = 0.011
     palm_half_width: float = 0.0725
     palm_half_height: float = 0.0375
     palm_length: float = 0.12
     closure_advance: float = 0.014
-    tip_to_centre: float | None = None
+    tip_to_centre: float | None = 0.01875
 
     @property
     def outer_diameter(self) -> float:

@@ -340,6 +340,52 @@ def measure_gripper_kinematics(
     return np.asarray(angles), np.asarray(widths), np.asarray(depths)
 
 
+def measure_hand_front(
+    width: float, hand: Hand = ROBOTIQ_85, resolution: float = 0.0005
+) -> tuple[float, float]:
+    """(free depth of the closing region, fingertip overshoot) of ``hand`` opened to ``width``,
+    by ray casts from in front of the hand toward its base, in metres.
+
+    The planner models a hand as GPD's boxes (:class:`~kdpe_gym.grasping.gripper.HandGeometry`):
+    between the pads, nothing of the hand within ``finger_depth`` behind the fingertips' front,
+    and that front ``centre_from_tip()`` ahead of the pads' centre. This measures both on the
+    compiled MJCF: the first value is the shortest distance, over the closing region
+    (``|y| < width / 2``, ``|z| < finger_half_height``), from the modelled fingertip front back
+    to the first hand surface (knuckles, links, palm); the second is how far the fingers'
+    lanes reach in front of the modelled fingertip front (≤ 0 when the model is not short).
+    A planner model holds when the first is ≥ ``finger_depth`` and the second ≈ 0.
+    """
+    from kdpe_gym.grasping.objects import box_model
+
+    g = hand.geometry
+    scene = GraspScene(box_model((0.02, 0.02, 0.02)), hand=hand)
+    m, d = scene.model, scene.data
+    rotation = np.eye(3)
+    centre = PARK_POSITION.copy()
+    depth = hand.kinematics.pad_depth_for_width(width)
+    scene.place_hand(
+        centre - rotation[:, 0] * depth, rotation, hand.kinematics.control_for_width(width)
+    )
+    mujoco.mj_kinematics(m, d)
+    tip = g.centre_from_tip()
+    start_x = 0.3  # well in front of any hand's fingertips
+    hit = np.zeros(1, dtype=np.int32)
+    hand_geoms = set(scene.hand_geoms.tolist())
+
+    def front(y: float, z: float) -> float:
+        """x (hand frame, from the grasp centre) of the first hand surface seen along -x."""
+        start = centre + np.array([start_x, y, z])
+        dist = mujoco.mj_ray(m, d, start, np.array([-1.0, 0.0, 0.0]), None, 1, -1, hit)
+        return start_x - dist if dist >= 0 and int(hit[0]) in hand_geoms else -np.inf
+
+    zs = np.arange(-g.finger_half_height, g.finger_half_height + 1e-12, resolution)
+    inner = np.arange(-width / 2 + resolution / 2, width / 2, resolution)
+    free = min(tip - front(y, z) for y in inner for z in zs)
+    lanes = np.arange(width / 2 + resolution / 2, width / 2 + g.finger_width, resolution)
+    overshoot = max(front(side * y, z) - tip for y in lanes for z in zs for side in (-1, 1))
+    return float(free), float(overshoot)
+
+
 __all__ = [
     "CLOSED_ANGLE",
     "PARK_POSITION",
@@ -347,6 +393,7 @@ __all__ = [
     "GraspScene",
     "Physics",
     "measure_gripper_kinematics",
+    "measure_hand_front",
     "quat_to_rotation",
     "rotation_to_quat",
     "scene_xml",

@@ -32,7 +32,11 @@ def test_agents_have_the_agent_shape() -> None:
         OracleGrasp(None)
 
 
-def test_oracle_grasps_an_upright_box_and_partial_plans_the_same_grasp_on_any_cpu(box_set) -> None:  # noqa: F811
+def test_oracle_and_partial_top_down_grasps_hold_an_upright_box_on_any_cpu(box_set) -> None:  # noqa: F811
+    """The oracle grasps the box; every top-down grasp the partial view plans holds it too (the
+    planner's hand model matches the MJCF: the 2F-85's knuckles once touched the top face); the
+    partial view's first choice, a tilted pinch of the near top edge, collides, and only with
+    geometry the camera cannot see. ``test_cpu_portability`` re-runs this under other kernels."""
     env = gym.make(ENV_ID, objects=box_set)
     outcomes = {}
     for agent in (OracleGrasp(env, PlannerConfig(**FAST)), PartialViewGrasp(PlannerConfig(**FAST))):
@@ -46,13 +50,37 @@ def test_oracle_grasps_an_upright_box_and_partial_plans_the_same_grasp_on_any_cp
         stats = agent.episode_stats()
         assert stats["planned"] == 1 and stats["candidates"] > 0 and stats["plan_time"] > 0
     assert outcomes["OracleGrasp"] == "success", outcomes
-    # The partial view closes across the 8 cm side from above, fully open (85 mm): its top
-    # face is a flat patch, whose frame is fixed in the world, so every CPU plans this grasp;
-    # the fingers then touch the hidden part of the box (about 2.7 mm deep), a collision.
+    partial = agent.candidates
+    top_down = [c for c in partial[:10] if np.allclose(c.approach, [0, 0, -1], atol=1e-6)]
+    assert len(top_down) >= 5
+    for candidate in top_down:
+        env.reset(seed=0, options={"model_index": 0, "view_index": 0})
+        *_, final = env.step(candidate.action())
+        assert final["outcome"] == "success", (candidate, final["outcome"])
+    # The first choice passes a finger through the box's +x face, which the camera (at x = 0)
+    # sees edge-on: no observed point lies in that finger's lane, ground-truth points do.
     assert outcomes["PartialViewGrasp"] == "collision", outcomes
-    best = agent.candidates[0]
-    assert np.allclose(best.approach, [0, 0, -1], atol=1e-6), best.approach
-    assert np.allclose(np.abs(best.closing_axis), [0, 1, 0], atol=1e-6), best.closing_axis
+    best = partial[0]
+    assert best.approach[2] < -0.5 and not np.allclose(best.approach, [0, 0, -1], atol=0.1)
+    env.reset(seed=0, options={"model_index": 0, "view_index": 0})
+    seen = obs["points"][np.isfinite(obs["points"]).all(axis=1)]
+    hidden = env.unwrapped.ground_truth_points(20000)
+    assert _in_finger_lanes(seen, best).sum() == 0
+    assert _in_finger_lanes(hidden, best).sum() > 50
+
+
+def _in_finger_lanes(points: np.ndarray, candidate) -> np.ndarray:
+    """Which points lie in the planner's finger lanes of ``candidate`` (in front of the palm)."""
+    hand = ROBOTIQ_85.geometry
+    q = (points - candidate.centre) @ candidate.rotation
+    ay = np.abs(q[:, 1])
+    return (
+        (ay >= candidate.width / 2)
+        & (ay <= candidate.width / 2 + hand.finger_width)
+        & (np.abs(q[:, 2]) < hand.finger_half_height)
+        & (q[:, 0] <= hand.centre_from_tip())
+        & (q[:, 0] >= hand.centre_from_tip() - hand.finger_depth)
+    )
 
 
 def test_agents_plan_for_the_env_hand_and_grasp_a_box_with_the_panda(box_set) -> None:  # noqa: F811
