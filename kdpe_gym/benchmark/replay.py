@@ -23,9 +23,11 @@ from kdpe_gym.benchmark.runner import run_group, set_torch_threads
 from kdpe_gym.benchmark.store import CONFIG, TIMING_FIELDS, ResultStore, record_key
 from kdpe_gym.errors import InputError
 
-PER_DECISION_FIELDS: tuple[str, ...] = ("choices",)
-"""Record fields holding one entry per decision of the episode (the chosen member of each
-population): a difference there is reported as the first decision at which the runs part."""
+PER_DECISION_FIELDS: tuple[str, ...] = ("observation_digests", "population_digests", "choices")
+"""Record fields holding one entry per decision of the episode, in the order a decision
+computes them (for a diffusion policy: a digest of the inputs the model saw, a digest of the
+population and scores it produced, the chosen member): a difference there is reported as the
+first decision at which the runs part, naming the earliest of these that differs there."""
 
 
 @dataclass(frozen=True)
@@ -74,15 +76,16 @@ def first_difference(stored: dict[str, Any], replayed: dict[str, Any]) -> str | 
     fields = differing_fields(stored, replayed)
     if not fields:
         return None
-    lists = [f for f in PER_DECISION_FIELDS if f in fields]
-    field = lists[0] if lists else fields[0]
+    lists = [
+        f
+        for f in PER_DECISION_FIELDS
+        if f in fields and isinstance(stored.get(f), list) and isinstance(replayed.get(f), list)
+    ]
+    field = min(lists, key=lambda f: _parting(stored[f], replayed[f])) if lists else fields[0]
     old, new = stored.get(field), replayed.get(field)
     others = f" ({len(fields)} fields differ: {', '.join(fields)})" if len(fields) > 1 else ""
     if isinstance(old, list) and isinstance(new, list):
-        part = next(
-            (i for i, (a, b) in enumerate(zip(old, new, strict=False)) if not _same(a, b)),
-            min(len(old), len(new)),
-        )
+        part = _parting(old, new)
         unit = "decision" if field in PER_DECISION_FIELDS else "index"
         here = [v[part] if part < len(v) else "(ended)" for v in (old, new)]
         return (
@@ -90,6 +93,14 @@ def first_difference(stored: dict[str, Any], replayed: dict[str, Any]) -> str | 
             f"(lengths {len(old)} and {len(new)}){others}"
         )
     return f"{field}: stored {old!r}, replayed {new!r}{others}"
+
+
+def _parting(old: list, new: list) -> int:
+    """The first index at which two lists differ (the shorter length if one extends the other)."""
+    return next(
+        (i for i, (a, b) in enumerate(zip(old, new, strict=False)) if not _same(a, b)),
+        min(len(old), len(new)),
+    )
 
 
 def select_spec(

@@ -10,7 +10,9 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
+import torch
 
 from kdpe_gym.benchmark import BenchConfig, CheckpointSpec, ResultStore, run_benchmark
 from kdpe_gym.benchmark.plan import plan_episodes
@@ -165,6 +167,33 @@ def test_first_difference_reports_the_decision_where_choices_part():
     assert first_difference({"x": 0.75}, {"x": 0.25 * 3}) is None  # the same double
     one_ulp = first_difference({"x": 0.1}, {"x": math.nextafter(0.1, 1.0)})
     assert one_ulp == "x: stored 0.1, replayed 0.10000000000000002"  # floats bit for bit
+
+
+def test_first_difference_names_the_earliest_per_decision_field_that_parts():
+    stored = {
+        "choices": [3, 1, 4, 1],
+        "observation_digests": ["a", "b", "c", "d"],
+        "population_digests": ["p", "q", "r", "s"],
+    }
+    # the inputs agree, the population parts at decision 1, the choice only at 2
+    model = {**stored, "population_digests": ["p", "Q", "R", "S"], "choices": [3, 1, 0, 0]}
+    assert first_difference(stored, model).startswith("population_digests parts at decision 1")
+    # the inputs part first (the env or the renderer): named before the population
+    inputs = {**model, "observation_digests": ["a", "B", "C", "D"]}
+    assert first_difference(stored, inputs).startswith("observation_digests parts at decision 1")
+
+
+def test_records_carry_a_digest_of_each_decisions_inputs_and_population():
+    """Bit-level digests, so a replay can say whether inputs or the model parted first."""
+    from kdpe_gym.manipulation.wrappers.policies import bytes_digest
+
+    a = np.arange(6, dtype=np.float32).reshape(2, 3)
+    assert bytes_digest(a) == bytes_digest(a.copy()) and len(bytes_digest(a)) == 16
+    nudged = a.copy()
+    nudged[1, 2] = np.nextafter(nudged[1, 2], np.float32(10))
+    assert bytes_digest(nudged) != bytes_digest(a)  # one ulp
+    assert bytes_digest(a) != bytes_digest(a.reshape(3, 2))  # the shape counts
+    assert bytes_digest(torch.from_numpy(a)) == bytes_digest(a)
 
 
 def test_toy_family_is_reproducible_in_every_executor(tmp_path):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from dataclasses import replace
 from pathlib import Path
 
 from kdpe_gym.commands import interruptible
@@ -66,12 +67,18 @@ def _train_completion(args: argparse.Namespace) -> int:
     from kdpe_gym.grasping.completion.presets import get_preset
     from kdpe_gym.grasping.completion.training import train_completion
 
-    preset = get_preset(args.method, args.preset).with_overrides(
+    preset = get_preset(args.method, args.preset)
+    if args.bias_spread is not None:
+        if args.method != "hyper":
+            raise InputError("--bias-spread applies to --method hyper only")
+        preset = preset.with_overrides(model=replace(preset.model, bias_spread=args.bias_spread))
+    preset = preset.with_overrides(
         steps=args.steps,
         batch_size=args.batch_size,
         lr=args.lr,
         seed=args.seed,
         save_every=args.save_every,
+        queries=args.queries,
     )
     result = train_completion(
         args.data,
@@ -194,6 +201,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--batch-size", type=int, help="override the preset's batch size")
     train.add_argument("--lr", type=float, help="override the preset's learning rate")
     train.add_argument("--seed", type=int, help="override the preset's seed")
+    train.add_argument(
+        "--queries", type=int, help="override the preset's queries per shape (hyper)"
+    )
+    train.add_argument(
+        "--bias-spread",
+        type=float,
+        help="hyper: start the implicit network's first-layer breakpoints this far out "
+        "(HyperConfig.bias_spread; default 0)",
+    )
     train.add_argument("--save-every", type=int, help="steps between checkpoints")
     train.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     train.add_argument("--device", default="cpu", help="torch device of the network (cpu, cuda)")

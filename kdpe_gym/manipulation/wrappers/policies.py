@@ -23,6 +23,7 @@ Every decision appends a :class:`DecisionRecord` (what was chosen and why) to ``
 
 from __future__ import annotations
 
+import hashlib
 from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -65,6 +66,11 @@ class DecisionRecord:
         displacement_chosen: the chosen member's displacement, metres.
         displacement_median, displacement_iqr: the population's displacement median and
             inter-quartile range, metres.
+        observation_digest: 16 hex digits hashing the bytes of the observation history the
+            model was given; two runs whose digests agree saw bit-identical inputs.
+        population_digest: the same for the sampled population's executed slices, the scores
+            and the choice; where observation digests agree and these do not, the model or the
+            selector computed differently.
     """
 
     env_index: int
@@ -81,6 +87,8 @@ class DecisionRecord:
     displacement_chosen: float | None = None
     displacement_median: float | None = None
     displacement_iqr: float | None = None
+    observation_digest: str | None = None
+    population_digest: str | None = None
 
     def summary(self) -> dict[str, float | int | str | None]:
         """Scalars for logs and result stores: choice, score range, population spread and the
@@ -104,6 +112,17 @@ class DecisionRecord:
             "displacement_median": self.displacement_median,
             "displacement_iqr": self.displacement_iqr,
         }
+
+
+def bytes_digest(*arrays: np.ndarray | torch.Tensor) -> str:
+    """16 hex digits of the arrays' dtypes, shapes and bytes (bit-level identity, not value)."""
+    digest = hashlib.blake2b(digest_size=8)
+    for array in arrays:
+        value = array.detach().cpu().numpy() if isinstance(array, torch.Tensor) else array
+        value = np.ascontiguousarray(value)
+        digest.update(f"{value.dtype.str}{value.shape}".encode())
+        digest.update(value.tobytes())
+    return digest.hexdigest()
 
 
 def displacement_fields(
@@ -284,6 +303,8 @@ class SelectionPolicy:
         out: dict[str, float | int | list[int] | None] = {
             "decisions": len(self.records),
             "choices": [int(r.index) for r in self.records],
+            "observation_digests": [r.observation_digest for r in self.records],
+            "population_digests": [r.population_digest for r in self.records],
         }
 
         def mean(values: list) -> float | None:
@@ -439,6 +460,7 @@ class SelectionPolicy:
             chosen = candidates[index].cpu().numpy()
             slot.queue.extend(list(chosen))
             if self.record:
+                scores = np.asarray(torch.as_tensor(selection.scores).cpu())
                 self.records.append(
                     DecisionRecord(
                         env_index=b,
@@ -447,9 +469,11 @@ class SelectionPolicy:
                         env_step=slot.step,
                         method=selection.method,
                         index=index,
-                        scores=np.asarray(torch.as_tensor(selection.scores).cpu()),
+                        scores=scores,
                         last_actions=candidates[:, -1].cpu().numpy(),
                         chosen=chosen,
+                        observation_digest=bytes_digest(*(stacked[k][i] for k in keys)),
+                        population_digest=bytes_digest(candidates, scores, np.array(index)),
                         **displacement_fields(
                             candidates, slot.history[-1].get(OBS_STATE), index, self.layout
                         ),

@@ -3,6 +3,9 @@ Monte-Carlo dropout from an explicit generator."""
 
 from __future__ import annotations
 
+import dataclasses
+
+import pytest
 import torch
 
 from kdpe_gym.grasping.completion.checkpoints import new_model
@@ -70,3 +73,25 @@ def test_usn_dropout_is_seeded() -> None:
     dropped = seeded_dropout(x, 0.2, torch.Generator().manual_seed(0))
     assert abs(float((dropped == 0).float().mean()) - 0.2) < 0.02
     assert torch.equal(seeded_dropout(x, 0.0, None), x)
+
+
+def _first_layer_breakpoints(config: HyperConfig, shapes: int = 64) -> torch.Tensor:
+    """Distance from the origin of each first-layer unit's breakpoint plane, per shape."""
+    from kdpe_gym.grasping.completion.models.initialisation import build_seeded
+
+    model = build_seeded(lambda: HyperCompletion(config), seed=0)
+    feature = torch.randn(
+        shapes, config.global_dims[-1], generator=torch.Generator().manual_seed(1)
+    )
+    weight, scale, bias = model.implicit_weights(feature)[0]
+    return ((bias * scale).abs() / (weight * scale.unsqueeze(-1)).norm(dim=-1)).flatten()
+
+
+def test_bias_spread_moves_the_first_layer_breakpoints_out_from_the_origin() -> None:
+    base = tiny_preset("hyper").model
+    near = _first_layer_breakpoints(base).median()
+    spread = _first_layer_breakpoints(dataclasses.replace(base, bias_spread=0.5)).median()
+    assert near < 0.1  # every plane passes near the origin
+    assert 0.15 < spread < 0.4  # |u| uniform on [0, 0.5]: median 0.25, widened by |w|'s spread
+    with pytest.raises(ValueError, match="bias_spread"):
+        dataclasses.replace(base, bias_spread=-1.0)

@@ -50,6 +50,12 @@ class HyperConfig:
         global_dims: widths of the per-token head before the max-pool (the last is the global
             feature's size).
         implicit_dims: hidden widths of the implicit network (input 3, output 1).
+        bias_spread: where the implicit network's first-layer units start to bend: their
+            generated biases start at ``-sqrt(2) * u`` with ``u`` uniform in
+            ``[-bias_spread, bias_spread]`` per unit (``sqrt(2)``: the expected norm of a
+            He-initialised first-layer weight row), so each unit's breakpoint plane lies about
+            ``|u|`` from the origin. ``0`` (the default): biases start at 0 and every plane
+            passes near the origin, while the shapes' surfaces lie 0.2–0.5 out.
     """
 
     num_points: int = 2048
@@ -63,8 +69,11 @@ class HyperConfig:
     graph_k: int = 8
     global_dims: tuple[int, int] = (1024, 1024)
     implicit_dims: tuple[int, ...] = (32, 32, 32)
+    bias_spread: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.bias_spread < 0:
+            raise ValueError(f"bias_spread must be >= 0, got {self.bias_spread}")
         if self.embed_dim % self.num_heads:
             raise ValueError(f"embed_dim {self.embed_dim} is not divisible by {self.num_heads}")
         if not self.num_points >= self.proxy_counts[0] >= self.proxy_counts[1] > self.graph_k:
@@ -196,15 +205,18 @@ class HyperCompletion(nn.Module):
 
     def initialise(self, generator: torch.Generator) -> None:
         """Hypernetwork heads that start as a He-initialised implicit network: generated weights
-        of variance 2/fan_in around a unit-variance feature, scales around 1, biases around 0."""
+        of variance 2/fan_in around a unit-variance feature, scales around 1, biases around 0
+        (the first layer's spread by :attr:`HyperConfig.bias_spread`)."""
         width = self.config.global_dims[-1]
         with torch.no_grad():
-            for fan_in, w_head, s_head, b_head in zip(
-                self.layer_dims[:-1],
-                self.weight_heads,
-                self.scale_heads,
-                self.bias_heads,
-                strict=True,
+            for layer, (fan_in, w_head, s_head, b_head) in enumerate(
+                zip(
+                    self.layer_dims[:-1],
+                    self.weight_heads,
+                    self.scale_heads,
+                    self.bias_heads,
+                    strict=True,
+                )
             ):
                 w_head.weight.normal_(0.0, math.sqrt(2.0 / fan_in / width), generator=generator)
                 w_head.bias.zero_()
@@ -212,6 +224,9 @@ class HyperCompletion(nn.Module):
                 s_head.bias.fill_(1.0)
                 b_head.weight.normal_(0.0, 0.1 / math.sqrt(width), generator=generator)
                 b_head.bias.zero_()
+                if layer == 0 and self.config.bias_spread > 0:
+                    spread = math.sqrt(2.0) * self.config.bias_spread
+                    b_head.bias.uniform_(-spread, spread, generator=generator)
 
     def encode(self, partial: torch.Tensor) -> torch.Tensor:
         """Global feature (B, G) of partial clouds (B, N, 3)."""
