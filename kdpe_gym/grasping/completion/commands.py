@@ -79,6 +79,8 @@ def _train_completion(args: argparse.Namespace) -> int:
         seed=args.seed,
         save_every=args.save_every,
         queries=args.queries,
+        encoder_lr=args.encoder_lr,
+        warmup_steps=args.warmup_steps,
     )
     result = train_completion(
         args.data,
@@ -203,6 +205,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--seed", type=int, help="override the preset's seed")
     train.add_argument(
         "--queries", type=int, help="override the preset's queries per shape (hyper)"
+    )
+    train.add_argument(
+        "--encoder-lr", type=float, help="hyper: the encoder's own learning rate (heads: --lr)"
+    )
+    train.add_argument(
+        "--warmup-steps", type=int, help="ramp every learning rate up linearly over these steps"
     )
     train.add_argument(
         "--bias-spread",

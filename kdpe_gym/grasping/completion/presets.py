@@ -76,6 +76,9 @@ class CompletionPreset:
         save_every: steps between resumable checkpoints.
         sampling: how a trained ``hyper`` model is sampled at completion time.
         seed: training seed (weights, data order, queries, dropout).
+        encoder_lr: ``hyper``: the encoder's own rate (grouper, transformer, global head),
+            the hypernetwork's heads keeping ``lr``; ``None``: ``lr`` for every parameter.
+        warmup_steps: every rate rises linearly from 0 over this many steps (0: none).
     """
 
     name: str
@@ -94,8 +97,14 @@ class CompletionPreset:
     save_every: int = 500
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
     seed: int = 0
+    encoder_lr: float | None = None
+    warmup_steps: int = 0
 
     def __post_init__(self) -> None:
+        if self.encoder_lr is not None and self.method != "hyper":
+            raise InputError(f"encoder_lr applies to the hyper method only, not {self.method!r}")
+        if self.warmup_steps < 0:
+            raise InputError(f"warmup_steps must be >= 0, got {self.warmup_steps}")
         if self.label_units not in LABEL_UNITS:
             raise InputError(
                 f"unknown label units {self.label_units!r}; choose one of {LABEL_UNITS}"

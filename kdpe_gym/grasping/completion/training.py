@@ -213,6 +213,36 @@ def _epoch_order(size: int, seed: int, epoch: int) -> torch.Tensor:
     )
 
 
+HEAD_PREFIXES = ("weight_heads.", "scale_heads.", "bias_heads.")
+"""HyperCompletion's parameters that write the implicit network (the rest is its encoder)."""
+
+
+def make_optimizer(model: nn.Module, preset: CompletionPreset) -> torch.optim.Adam:
+    """Adam over the model: one group at ``preset.lr``, or, with ``preset.encoder_lr``, the
+    encoder at that rate and HyperCompletion's heads at ``preset.lr`` (groups: encoder, heads)."""
+    if preset.encoder_lr is None:
+        return torch.optim.Adam([{"params": list(model.parameters()), "base_lr": preset.lr}])
+    named = list(model.named_parameters())
+    heads = [p for n, p in named if n.startswith(HEAD_PREFIXES)]
+    encoder = [p for n, p in named if not n.startswith(HEAD_PREFIXES)]
+    if not heads:
+        raise InputError(f"encoder_lr needs a model with hypernetwork heads, not {preset.method}")
+    return torch.optim.Adam(
+        [
+            {"params": encoder, "base_lr": preset.encoder_lr},
+            {"params": heads, "base_lr": preset.lr},
+        ]
+    )
+
+
+def set_rates(optimizer: torch.optim.Optimizer, preset: CompletionPreset, step: int) -> None:
+    """Each group's rate at (0-based) ``step``: its base rate, ramped linearly over the first
+    ``preset.warmup_steps`` steps; a function of the step alone, so a resume needs no state."""
+    ramp = 1.0 if step >= preset.warmup_steps else (step + 1) / preset.warmup_steps
+    for group in optimizer.param_groups:
+        group["lr"] = group.setdefault("base_lr", preset.lr) * ramp
+
+
 def train_completion(
     data: str | Path,
     out: str | Path,
@@ -254,12 +284,12 @@ def train_completion(
         model, _, start = load_model(out, device)
         model.train()
         state = torch.load(out / STATE_FILE, weights_only=False)
-        optimizer = torch.optim.Adam(model.parameters(), lr=preset.lr)
+        optimizer = make_optimizer(model, preset)
         optimizer.load_state_dict(state["optimizer"])
         history = list(state["history"])
     else:
         model = new_model(preset).to(device).train()
-        optimizer = torch.optim.Adam(model.parameters(), lr=preset.lr)
+        optimizer = make_optimizer(model, preset)
     per_epoch = len(dataset) // preset.batch_size
     window: list[float] = []
     last = history[-1]["loss"] if history else None
@@ -293,6 +323,7 @@ def train_completion(
         batch = dataset.stack(rows.numpy(), keys=("partial", "complete", "frame_scale"))
         generator = torch.Generator().manual_seed(derived_seed(preset.seed, 2, step))
         loss = training_loss(model, preset, batch, generator, device)
+        set_rates(optimizer, preset, step)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         nn.utils.clip_grad_value_(model.parameters(), preset.clip_value)

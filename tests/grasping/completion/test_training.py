@@ -12,14 +12,22 @@ import torch
 from safetensors.torch import load_file
 
 from kdpe_gym.errors import InputError
-from kdpe_gym.grasping.completion.checkpoints import WEIGHTS_FILE, load_model, read_config
+from kdpe_gym.grasping.completion.checkpoints import (
+    WEIGHTS_FILE,
+    load_model,
+    new_model,
+    read_config,
+)
 from kdpe_gym.grasping.completion.completers import completer_from_checkpoint
 from kdpe_gym.grasping.completion.presets import CompletionPreset, get_preset
 from kdpe_gym.grasping.completion.training import (
+    HEAD_PREFIXES,
     SAMPLING_THRESHOLDS,
     label_voxels,
+    make_optimizer,
     near_surface_labels,
     sample_queries,
+    set_rates,
     train_completion,
 )
 from tests.grasping.completion.conftest import tiny_preset
@@ -121,3 +129,39 @@ def test_existing_checkpoint_and_changed_preset_are_refused(
             resume=True,
             progress=False,
         )
+
+
+def test_encoder_rate_and_warm_up_train_resumably(tiny_dataset: Path, tmp_path: Path) -> None:
+    """The encoder at its own rate, the heads at ``lr``, every rate ramped over the warm-up:
+    a function of the step alone, so a resumed run equals an uninterrupted one."""
+    preset = tiny_preset("hyper", 4).with_overrides(encoder_lr=1e-3, lr=1e-4, warmup_steps=3)
+    model = new_model(preset)
+    optimizer = make_optimizer(model, preset)
+    encoder, heads = optimizer.param_groups
+    assert encoder["base_lr"] == 1e-3 and heads["base_lr"] == 1e-4
+    named = dict(model.named_parameters())
+    assert {id(p) for p in heads["params"]} == {
+        id(p) for n, p in named.items() if n.startswith(HEAD_PREFIXES)
+    }
+    assert len(encoder["params"]) + len(heads["params"]) == len(named)
+    rates = []
+    for step in range(5):
+        set_rates(optimizer, preset, step)
+        rates.append((encoder["lr"], heads["lr"]))
+    assert rates[0] == pytest.approx((1e-3 / 3, 1e-4 / 3)) and rates[2] == rates[4] == (1e-3, 1e-4)
+    full = train_completion(tiny_dataset, tmp_path / "full", preset, progress=False)
+    train_completion(
+        tiny_dataset, tmp_path / "part", preset.with_overrides(steps=2), progress=False
+    )
+    train_completion(tiny_dataset, tmp_path / "part", preset, resume=True, progress=False)
+    a, b = (load_file(str(tmp_path / n / WEIGHTS_FILE)) for n in ("full", "part"))
+    assert full.step == 4 and all(torch.equal(a[k], b[k]) for k in a)
+    with pytest.raises(InputError, match="hyper method only"):
+        tiny_preset("usn").with_overrides(encoder_lr=1e-3)
+
+
+def test_unchanged_presets_keep_one_rate_for_every_parameter() -> None:
+    preset = tiny_preset("usn")
+    optimizer = make_optimizer(new_model(preset), preset)
+    set_rates(optimizer, preset, 0)
+    assert len(optimizer.param_groups) == 1 and optimizer.param_groups[0]["lr"] == preset.lr
