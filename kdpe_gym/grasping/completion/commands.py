@@ -79,6 +79,7 @@ def _train_completion(args: argparse.Namespace) -> int:
         seed=args.seed,
         save_every=args.save_every,
         queries=args.queries,
+        label_voxel=args.label_voxel,
         encoder_lr=args.encoder_lr,
         warmup_steps=args.warmup_steps,
     )
@@ -205,6 +206,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--seed", type=int, help="override the preset's seed")
     train.add_argument(
         "--queries", type=int, help="override the preset's queries per shape (hyper)"
+    )
+    train.add_argument(
+        "--label-voxel",
+        type=float,
+        help="hyper: side of the voxel that labels a query, in the preset's label units",
     )
     train.add_argument(
         "--encoder-lr", type=float, help="hyper: the encoder's own learning rate (heads: --lr)"
