@@ -88,11 +88,12 @@ def _finish(recording, args: argparse.Namespace) -> None:
     """Keep a served recording available until Ctrl-C, then close it (and write the file)."""
     if args.serve:
         web = args.web_port or 9090
-        grpc = recording.server_uri.rsplit(":", 1)[-1].removesuffix("/proxy")
+        # rerun names the route (/proxy until 0.46, /relay since): keep the one it gives
+        grpc = recording.server_uri.rsplit(":", 1)[-1]
         print(
             f"serving {recording.server_uri}: open http://HOST:{web}/?url=rerun+http://HOST:"
-            f"{grpc}/proxy in a browser (HOST: this machine), or run `rerun --connect "
-            f"rerun+http://HOST:{grpc}/proxy`; Ctrl-C to stop",
+            f"{grpc} in a browser (HOST: this machine), or run `rerun --connect "
+            f"rerun+http://HOST:{grpc}`; Ctrl-C to stop",
             file=sys.stderr,
         )
         try:

@@ -35,7 +35,8 @@ class Recording:
         stream: the stream to log to.
         path: the ``.rrd`` file written on :meth:`close`, or ``None`` (viewer only).
         tmp_path: where the file is written until then.
-        server_uri: with ``serve``: the gRPC server's URI (``rerun+http://…/proxy``).
+        server_uri: with ``serve``: the gRPC server's URI as rerun gives it
+            (``rerun+http://…/proxy``, ``…/relay`` since rerun 0.47).
         viewer_url: with ``spawn``: the URI the spawned viewer listens on.
     """
 

@@ -3,6 +3,7 @@ right arguments and need no ``.rrd``; without a display or viewer ``--spawn`` is
 
 from __future__ import annotations
 
+import re
 import socket
 import sys
 from pathlib import Path
@@ -137,8 +138,9 @@ def test_serve_hosts_rerun_grpc_server_and_web_viewer(
     assert server_calls == [{"port": port}] and reachable == [True]
     (web,) = web_calls
     assert web["web_port"] == 9123 and web["open_browser"] is False
-    assert web["connect_to"].endswith(f":{port}/proxy")
-    assert f"http://HOST:9123/?url=rerun+http://HOST:{port}/proxy" in printed.err
+    route = re.fullmatch(rf"rerun\+http://[^/]+:{port}/(proxy|relay)", web["connect_to"])
+    assert route, web["connect_to"]  # rerun's route: /proxy until 0.46, /relay since
+    assert f"http://HOST:9123/?url=rerun+http://HOST:{port}/{route[1]}" in printed.err
     assert _no_files(tmp_path) == []
     out = tmp_path / "served.rrd"
     port = _free_port()
