@@ -54,10 +54,12 @@ def save_checkpoint(
     step: int,
     state: dict[str, Any] | None,
     calibration: dict[str, float] | None = None,
+    training: dict[str, Any] | None = None,
 ) -> None:
     """Write the checkpoint files atomically (each to a temporary file, then renamed); the
     config is written last, so a folder with a config always has matching weights.
-    ``calibration`` (e.g. the voxel baselines' ``voxel_threshold``) goes into the config."""
+    ``calibration`` (e.g. the voxel baselines' ``voxel_threshold``) goes into the config, and
+    so does ``training`` (what the run had spent when it was written, e.g. ``cpu_seconds``)."""
     out.mkdir(parents=True, exist_ok=True)
     weights_tmp = out / (WEIGHTS_FILE + ".tmp")
     save_file({k: v.detach().contiguous() for k, v in model.state_dict().items()}, str(weights_tmp))
@@ -73,6 +75,8 @@ def save_checkpoint(
         "step": step,
         "calibration": dict(calibration or {}),
     }
+    if training:
+        config["training"] = dict(training)
     config_tmp = out / (CONFIG_FILE + ".tmp")
     config_tmp.write_text(json.dumps(config, indent=2))
     os.replace(config_tmp, out / CONFIG_FILE)

@@ -92,8 +92,14 @@ def _train_completion(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         threads=args.threads,
         device=args.device,
+        cpu_budget=None if args.cpu_minutes is None else 60.0 * args.cpu_minutes,
+        snapshot_every=args.snapshot_every,
+        calibration_data=args.calibrate_on,
     )
-    print(f"checkpoint: {result.out} (step {result.step}, last loss {result.loss})")
+    print(
+        f"checkpoint: {result.out} (step {result.step}, last loss {result.loss}, "
+        f"{result.cpu_seconds / 60:.1f} training CPU-min)"
+    )
     return 0
 
 
@@ -225,6 +231,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "(HyperConfig.bias_spread; default 0)",
     )
     train.add_argument("--save-every", type=int, help="steps between checkpoints")
+    train.add_argument(
+        "--cpu-minutes",
+        type=float,
+        help="stop once the training loop has used this much CPU time (equal-compute runs)",
+    )
+    train.add_argument(
+        "--snapshot-every", type=int, help="keep a calibrated copy every N steps (learning curves)"
+    )
+    train.add_argument(
+        "--calibrate-on",
+        help="a completion-data folder (another --seed) whose train split chooses the thresholds",
+    )
     train.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     train.add_argument("--device", default="cpu", help="torch device of the network (cpu, cuda)")
     mode = train.add_mutually_exclusive_group()

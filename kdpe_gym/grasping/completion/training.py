@@ -12,6 +12,14 @@ sampler threshold τ are calibrated on training shapes (:func:`calibrate_voxel_t
 :func:`calibrate_sampling_threshold`) and stored in the checkpoint; ``--resume`` on a finished
 checkpoint calibrates it again without training.
 
+Compute: the training loop's own CPU time (``time.process_time`` around each step, so
+checkpointing and calibration are not counted) accumulates across resumes; every history entry
+and checkpoint carries it as ``cpu_seconds``. ``cpu_budget`` stops a run once it has spent that
+many CPU seconds, so methods can be compared at equal compute; ``snapshot_every`` keeps a
+calibrated copy of the model every so many steps under ``snapshots/step-NNNNNNN/`` for learning
+curves; ``calibration_data`` (another completion-data folder, e.g. generated with another seed)
+chooses the thresholds on shapes the model never trained on.
+
 Reproducibility: every random draw of step ``k`` (queries, dropout masks) comes from a
 ``torch.Generator`` seeded with (seed, k), and the data order of epoch ``e`` from one seeded with
 (seed, e), so a run resumed from its last checkpoint continues exactly as an uninterrupted run
@@ -23,6 +31,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,6 +54,8 @@ from kdpe_gym.grasping.completion.data import CompletionDataset
 from kdpe_gym.grasping.completion.presets import CompletionPreset
 
 LOG_FILE = "training_log.json"
+SNAPSHOT_DIR = "snapshots"
+"""Sub-folder of a run's checkpoint folder holding its snapshots (``step-NNNNNNN``)."""
 
 
 def derived_seed(*parts: int) -> int:
@@ -200,11 +212,13 @@ def calibrate_sampling_threshold(
 
 @dataclass
 class TrainingResult:
-    """What :func:`train_completion` did: the checkpoint, its step, the last mean loss."""
+    """What :func:`train_completion` did: the checkpoint, its step, the last mean loss, the
+    training CPU seconds spent in all (across resumes)."""
 
     out: Path
     step: int
     loss: float | None
+    cpu_seconds: float = 0.0
 
 
 def _epoch_order(size: int, seed: int, epoch: int) -> torch.Tensor:
@@ -253,24 +267,39 @@ def train_completion(
     progress: bool = True,
     threads: int | None = None,
     device: str = "cpu",
+    cpu_budget: float | None = None,
+    snapshot_every: int | None = None,
+    calibration_data: str | Path | None = None,
 ) -> TrainingResult:
     """Train ``preset`` on the ``train`` split of the dataset at ``data``; checkpoint to ``out``.
 
     An existing checkpoint folder is refused unless ``resume`` (continue to ``preset.steps``:
     the rest of the preset must match) or ``overwrite``. ``device``: where the network runs
     (``cpu``, ``cuda``); the random draws stay on the CPU, so they do not depend on it.
+    ``cpu_budget``: stop after the step at which the loop's CPU seconds reach it (the step
+    reached is in the result and the checkpoint; the weights at a step do not depend on the
+    budget). ``snapshot_every``: keep a calibrated copy every so many steps. ``calibration_data``:
+    a completion-data folder whose ``train`` split chooses the thresholds (default: the
+    first training shapes).
     """
     from tqdm import tqdm
 
     out = Path(out)
     dataset = CompletionDataset(data, splits=("train",))
+    calibration_set = (
+        dataset if calibration_data is None else CompletionDataset(calibration_data, ("train",))
+    )
+    if cpu_budget is not None and not cpu_budget > 0:
+        raise InputError(f"the CPU budget must be a positive number of seconds, got {cpu_budget}")
+    if snapshot_every is not None and snapshot_every < 1:
+        raise InputError(f"snapshot_every must be at least 1 step, got {snapshot_every}")
     if len(dataset) < preset.batch_size:
         raise InputError(
             f"{data} has {len(dataset)} training shapes, fewer than one batch ({preset.batch_size})"
         )
     if threads is not None:
         torch.set_num_threads(threads)
-    start, history = 0, []
+    start, history, cpu_seconds = 0, [], 0.0
     if (out / CONFIG_FILE).is_file() and not overwrite:
         if not resume:
             raise InputError(
@@ -287,6 +316,7 @@ def train_completion(
         optimizer = make_optimizer(model, preset)
         optimizer.load_state_dict(state["optimizer"])
         history = list(state["history"])
+        cpu_seconds = float(state.get("cpu_seconds", 0.0))
     else:
         model = new_model(preset).to(device).train()
         optimizer = make_optimizer(model, preset)
@@ -297,15 +327,18 @@ def train_completion(
     def save(step: int, calibration: dict[str, float] | None = None) -> None:
         nonlocal window
         if window:
-            history.append({"step": step, "loss": float(np.mean(window))})
+            history.append(
+                {"step": step, "loss": float(np.mean(window)), "cpu_seconds": cpu_seconds}
+            )
             window = []
         save_checkpoint(
             out,
             model,
             preset,
             step,
-            {"optimizer": optimizer.state_dict(), "history": history},
+            {"optimizer": optimizer.state_dict(), "history": history, "cpu_seconds": cpu_seconds},
             calibration,
+            {"cpu_seconds": cpu_seconds},
         )
         tmp = out / (LOG_FILE + ".tmp")
         tmp.write_text(json.dumps(history, indent=1))
@@ -315,7 +348,12 @@ def train_completion(
         total=preset.steps, initial=start, desc=f"train {preset.method}", disable=not progress
     )
     order = None
+    reached = max(start, preset.steps)
     for step in range(start, preset.steps):
+        if cpu_budget is not None and cpu_seconds >= cpu_budget:
+            reached = step
+            break
+        began = time.process_time()
         epoch, position = divmod(step, per_epoch)
         if order is None or position == 0 or step == start:
             order = _epoch_order(len(dataset), preset.seed, epoch)
@@ -329,15 +367,68 @@ def train_completion(
         nn.utils.clip_grad_value_(model.parameters(), preset.clip_value)
         optimizer.step()
         window.append(float(loss.detach()))
+        cpu_seconds += time.process_time() - began
         last = window[-1]
         bar.update(1)
-        bar.set_postfix(loss=f"{np.mean(window[-50:]):.4f}")
-        if (step + 1) % preset.save_every == 0 or step + 1 == preset.steps:
+        bar.set_postfix(loss=f"{np.mean(window[-50:]):.4f}", cpu=f"{cpu_seconds / 60:.1f}m")
+        spent = cpu_budget is not None and cpu_seconds >= cpu_budget
+        if (step + 1) % preset.save_every == 0 or step + 1 == preset.steps or spent:
             save(step + 1)
+        if snapshot_every is not None and (step + 1) % snapshot_every == 0:
+            _snapshot(out, model, preset, step + 1, calibration_set, cpu_seconds)
     bar.close()
-    final = max(start, preset.steps)
+    save(reached, calibrate(model, preset, calibration_set))
+    return TrainingResult(out=out, step=reached, loss=last, cpu_seconds=cpu_seconds)
+
+
+def calibrate(
+    model: nn.Module, preset: CompletionPreset, dataset: CompletionDataset
+) -> dict[str, float]:
+    """The checkpoint's calibration entry: the voxel threshold or the sampler's τ, chosen on
+    the first shapes of ``dataset``."""
     if preset.method in ("varley", "usn"):
-        save(final, {"voxel_threshold": calibrate_voxel_threshold(model, preset, dataset)})
-    else:
-        save(final, {"sampling_threshold": calibrate_sampling_threshold(model, preset, dataset)})
-    return TrainingResult(out=out, step=final, loss=last)
+        return {"voxel_threshold": calibrate_voxel_threshold(model, preset, dataset)}
+    return {"sampling_threshold": calibrate_sampling_threshold(model, preset, dataset)}
+
+
+def snapshot_path(out: str | Path, step: int) -> Path:
+    """The folder of a run's snapshot at ``step``."""
+    return Path(out) / SNAPSHOT_DIR / f"step-{step:07d}"
+
+
+def _snapshot(
+    out: Path,
+    model: nn.Module,
+    preset: CompletionPreset,
+    step: int,
+    dataset: CompletionDataset,
+    cpu_seconds: float,
+) -> None:
+    """A calibrated, loadable copy of the model at ``step`` (no optimizer state), written to a
+    temporary folder and renamed, so a snapshot folder is always complete."""
+    target = snapshot_path(out, step)
+    tmp = target.with_name(target.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    save_checkpoint(
+        tmp,
+        model,
+        preset,
+        step,
+        None,
+        calibrate(model, preset, dataset),
+        {"cpu_seconds": cpu_seconds},
+    )
+    shutil.rmtree(target, ignore_errors=True)
+    os.replace(tmp, target)
+    model.train()
+
+
+def snapshots(out: str | Path) -> list[tuple[int, float, Path]]:
+    """(step, training CPU seconds, folder) of every snapshot of the run at ``out``, by step."""
+    found = []
+    for folder in sorted((Path(out) / SNAPSHOT_DIR).glob("step-*")):
+        if folder.suffix == ".tmp" or not (folder / CONFIG_FILE).is_file():
+            continue
+        config = read_config(folder)
+        found.append((int(config["step"]), float(config["training"]["cpu_seconds"]), folder))
+    return found

@@ -19,6 +19,7 @@ from kdpe_gym.grasping.completion.checkpoints import (
     read_config,
 )
 from kdpe_gym.grasping.completion.completers import completer_from_checkpoint
+from kdpe_gym.grasping.completion.data import DataPlan, generate_dataset
 from kdpe_gym.grasping.completion.presets import CompletionPreset, get_preset
 from kdpe_gym.grasping.completion.training import (
     HEAD_PREFIXES,
@@ -28,9 +29,10 @@ from kdpe_gym.grasping.completion.training import (
     near_surface_labels,
     sample_queries,
     set_rates,
+    snapshots,
     train_completion,
 )
-from tests.grasping.completion.conftest import tiny_preset
+from tests.grasping.completion.conftest import TINY_SOURCE, tiny_preset
 
 
 def test_query_mix_and_near_surface_labels() -> None:
@@ -165,3 +167,44 @@ def test_unchanged_presets_keep_one_rate_for_every_parameter() -> None:
     optimizer = make_optimizer(new_model(preset), preset)
     set_rates(optimizer, preset, 0)
     assert len(optimizer.param_groups) == 1 and optimizer.param_groups[0]["lr"] == preset.lr
+
+
+def test_cpu_budget_snapshots_and_calibration_shapes(
+    tiny_dataset: Path, tmp_path: Path, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    """An equal-compute run: CPU seconds accumulate in the log and the checkpoint, snapshots
+    are loadable calibrated copies whose weights equal an uninterrupted run's at that step,
+    the budget stops the run, and the thresholds can be chosen on another dataset."""
+    other = generate_dataset(
+        TINY_SOURCE,
+        DataPlan({"train": 4}, seed=97, shard_size=5),
+        tmp_path_factory.mktemp("calibration") / "data",
+        progress=False,
+    )
+    preset = tiny_preset("usn", 6)
+    run = train_completion(
+        tiny_dataset, tmp_path / "run", preset, progress=False, snapshot_every=2,
+        calibration_data=other,
+    )  # fmt: skip
+    found = snapshots(tmp_path / "run")
+    assert [step for step, _, _ in found] == [2, 4, 6]
+    seconds = [cpu for _, cpu, _ in found]
+    assert 0 < seconds[0] < seconds[1] < seconds[2] == pytest.approx(run.cpu_seconds)
+    history = json.loads((tmp_path / "run" / "training_log.json").read_text())
+    assert [h["cpu_seconds"] for h in history][:3] == seconds
+    short = train_completion(tiny_dataset, tmp_path / "short", preset.with_overrides(steps=4),
+                             progress=False)  # fmt: skip
+    snap = load_file(str(found[1][2] / WEIGHTS_FILE))
+    full = load_file(str(tmp_path / "short" / WEIGHTS_FILE))
+    assert short.step == 4 and all(torch.equal(snap[k], full[k]) for k in snap)
+    assert "voxel_threshold" in read_config(found[1][2])["calibration"]
+    assert load_model(found[1][2])[2] == 4
+    # a budget smaller than one step stops after that step, and a resume keeps to it
+    budget = train_completion(tiny_dataset, tmp_path / "b", preset, progress=False, cpu_budget=1e-9)
+    assert budget.step == 1 and read_config(tmp_path / "b")["step"] == 1
+    again = train_completion(
+        tiny_dataset, tmp_path / "b", preset, resume=True, progress=False, cpu_budget=1e-9
+    )
+    assert again.step == 1
+    with pytest.raises(InputError, match="CPU budget"):
+        train_completion(tiny_dataset, tmp_path / "c", preset, progress=False, cpu_budget=0)
