@@ -11,6 +11,7 @@ percent, its 95 % Wilson interval and the number of episodes.
 
 from __future__ import annotations
 
+import dataclasses
 from collections import defaultdict
 from collections.abc import Iterable
 from pathlib import Path
@@ -18,7 +19,7 @@ from typing import Any
 
 from kdpe_gym.grasping.execution import OUTCOMES
 from kdpe_gym.grasping.splits import SPLITS
-from kdpe_gym.statistics import wilson_interval
+from kdpe_gym.statistics import compare_to_baseline, paired_table_markdown, wilson_interval
 
 RECORD_INFO_KEYS: tuple[str, ...] = (
     "outcome",
@@ -151,8 +152,42 @@ def outcome_table(records: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+PAIRED_BASELINES: tuple[str, ...] = ("partial", "usn")
+"""The methods every other one is compared with, scene by scene, when they ran."""
+
+
+def paired_table(
+    records: list[dict[str, Any]], baselines: Iterable[str] = PAIRED_BASELINES
+) -> str | None:
+    """Each method against each baseline that ran, on the scenes both ran: per split (paired
+    on the env seed) and over all splits (paired on split and env seed). Exact McNemar on the
+    discordant scenes and a paired bootstrap interval of the difference
+    (:func:`kdpe_gym.statistics.compare_to_baseline`); a crashed episode is a failure, as in
+    the success table. ``None`` when no baseline ran."""
+    rows = [
+        {
+            "method": r["method"],
+            "column": split_label(r),
+            "env_seed": r["env_seed"],
+            "success": is_success(r),
+        }
+        for r in records
+        if "env_seed" in r
+    ]
+    pooled = [dict(r, column="all", env_seed=f"{r['column']}/{r['env_seed']}") for r in rows]
+    comparisons = []
+    for baseline in baselines:
+        if any(r["method"] == baseline for r in rows):
+            comparisons += [
+                dataclasses.replace(c, method=_label(c.method), baseline=_label(c.baseline))
+                for c in compare_to_baseline(rows + pooled, baseline)
+            ]
+    return paired_table_markdown(comparisons) if comparisons else None
+
+
 def report_markdown(records: list[dict[str, Any]]) -> str:
-    """The grasping section of a benchmark report (three tables and the errors, if any)."""
+    """The grasping section of a benchmark report (three tables, the paired comparisons with
+    the partial view and USN when they ran, and the errors, if any)."""
     if not records:
         return "No grasping records."
     parts = [
@@ -168,6 +203,15 @@ def report_markdown(records: list[dict[str, Any]]) -> str:
         "",
         outcome_table(records),
     ]
+    paired = paired_table(records)
+    if paired:
+        parts += [
+            "",
+            "Paired on the same scenes (success in %; b / c: scenes where the method / the "
+            "baseline alone succeeded; exact McNemar p; 95 % paired bootstrap interval):",
+            "",
+            paired,
+        ]
     errors = [r for r in records if r.get("error")]
     if errors:
         parts += ["", f"Errors ({len(errors)}):", ""]

@@ -15,6 +15,7 @@ from kdpe_gym.grasping.gripper import PANDA, ROBOTIQ_85
 from kdpe_gym.grasping.success import (
     RECORD_INFO_KEYS,
     cell_text,
+    paired_table,
     report_markdown,
     report_plots,
 )
@@ -162,6 +163,14 @@ def test_report_tables_from_plain_records(tmp_path) -> None:
     assert "collision" in text and "error" in text and "boom" in text
     assert cell_text(0, 0) == "–"
     assert report_markdown([]) == "No grasping records."
+    # scene by scene: oracle fails on seeds 17-19, the partial view (shifted by 9) on 8-10
+    # and on the crashed seed 99, which the oracle did not run; pooled: the three splits' scenes
+    rows = [line for line in text.splitlines() if line.startswith("| Oracle (ground truth) |")]
+    assert (
+        "| Oracle (ground truth) | Partial view | train | 20 | 85.0 | 85.0 | +0.0 | 3 / 3 |" in text
+    )
+    assert any("| all | 60 | 85.0 | 85.0 | +0.0 | 9 / 9 | 1 |" in line for line in rows)
+    assert paired_table([r for r in _records() if r["method"] == "oracle"]) is None
     paths = report_plots(_records(), tmp_path)
     assert [p.name for p in paths] == ["grasp_success.png", "grasp_outcomes.png"]
     assert all(p.stat().st_size > 1000 for p in paths)
