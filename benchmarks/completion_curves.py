@@ -4,10 +4,11 @@ shape-by-shape paired comparison of the final models.
 Each ``NAME=RUN`` is a ``train-completion`` folder trained with ``--snapshot-every`` (and
 usually ``--cpu-minutes`` and ``--calibrate-on``). Every snapshot and the final checkpoint is
 scored on the first ``--limit`` shapes of ``--curve-split`` (ground-truth frame, each model at
-the threshold calibrated when it was written), and the curve of mean Jaccard against training
-CPU minutes is printed and plotted for all runs on one figure. ``--final-limit`` then scores the
-final checkpoints on the first shapes of every split and prints, for the first run against each
-other one, the mean paired difference with its 95 % percentile-bootstrap interval per split.
+the threshold calibrated when it was written), beside the partial cloud itself, and the curve
+of mean Jaccard against training CPU minutes is printed and plotted for all runs on one figure.
+``--final-limit`` then scores the final checkpoints on the first shapes of every split and
+prints, for the first run against each other one, the mean paired difference with its 95 %
+percentile-bootstrap interval per split.
 
     python benchmarks/completion_curves.py --data runs/eq/data \
         --runs hyper=runs/eq/hyper,usn=runs/eq/usn,varley=runs/eq/varley \
@@ -63,11 +64,12 @@ def _save(path: Path | None, results: dict) -> None:
 
 
 def _points(run: Path) -> list[tuple[int, float, Path]]:
-    """(step, CPU seconds, folder) of every snapshot and of the final checkpoint."""
+    """(step, CPU seconds, folder) of every snapshot and of the final checkpoint, once the
+    run has finished (a run still training has an uncalibrated checkpoint: left out)."""
     found = snapshots(run)
     config = read_config(run)
     final = (int(config["step"]), float(config.get("training", {}).get("cpu_seconds", 0.0)), run)
-    if not found or found[-1][0] != final[0]:
+    if config["calibration"] and (not found or found[-1][0] != final[0]):
         found.append(final)
     return found
 
@@ -95,7 +97,14 @@ def curves(args: argparse.Namespace, runs: dict[str, Path], results: dict) -> No
             "calibration": threshold,
         }
         _save(args.out, results)
+    if "partial" not in results:
+        partial = evaluate_on_dataset(
+            None, args.data, (args.curve_split,), args.limit, progress=False
+        )
+        results["partial"] = [r["jaccard"] for r in partial]
+        _save(args.out, results)
     print(f"\nmean Jaccard on the first {args.limit} {args.curve_split} shapes")
+    print(f"(the partial cloud itself: {np.mean(results['partial']):.4f})")
     print("| run | step | training CPU min | threshold | Jaccard |")
     print("|---|---:|---:|---|---:|")
     for name in runs:
@@ -117,6 +126,7 @@ def plot(path: Path, runs: dict[str, Path], results: dict, split: str) -> None:
         entries = sorted(results["curves"][name].values(), key=lambda e: e["cpu_seconds"])
         minutes = [e["cpu_seconds"] / 60 for e in entries]
         axes.plot(minutes, [np.mean(e["jaccard"]) for e in entries], marker="o", label=name)
+    axes.axhline(np.mean(results["partial"]), color="grey", linestyle="--", label="partial cloud")
     axes.set_xlabel("training CPU minutes (one thread)")
     axes.set_ylabel(f"mean Jaccard, {split}")
     axes.grid(alpha=0.3)
