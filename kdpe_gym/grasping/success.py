@@ -175,13 +175,15 @@ def paired_table(
         if "env_seed" in r
     ]
     pooled = [dict(r, column="all", env_seed=f"{r['column']}/{r['env_seed']}") for r in rows]
-    comparisons = []
+    comparisons, done = [], set()
     for baseline in baselines:
         if any(r["method"] == baseline for r in rows):
             comparisons += [
                 dataclasses.replace(c, method=_label(c.method), baseline=_label(c.baseline))
                 for c in compare_to_baseline(rows + pooled, baseline)
+                if c.method not in done  # that pair is already shown the other way round
             ]
+            done.add(baseline)
     return paired_table_markdown(comparisons) if comparisons else None
 
 
