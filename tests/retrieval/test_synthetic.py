@@ -23,8 +23,16 @@ from kdpe_gym.retrieval.synthetic import (
     load_training_pairs,
     plan_dataset,
 )
-from kdpe_gym.retrieval.synthetic.concepts import ROLES, design_concepts
-from kdpe_gym.retrieval.synthetic.contexts import KINDS, evaluation_contexts, training_contexts
+from kdpe_gym.retrieval.synthetic.captions import caption, flippable
+from kdpe_gym.retrieval.synthetic.concepts import ROLES, design_concepts, resembles
+from kdpe_gym.retrieval.synthetic.contexts import (
+    HELD_OUT_CONTEXTS,
+    KINDS,
+    SUPPORT_ROOMS,
+    evaluation_contexts,
+    training_contexts,
+    training_only_contexts,
+)
 from kdpe_gym.retrieval.synthetic.rendition import FILTERS, apply
 
 TINY = SyntheticConfig(
@@ -41,6 +49,7 @@ TINY = SyntheticConfig(
     training_concepts=3,
     training_chimeras=1,
     training_pairs=4,
+    training_image_size=40,
 )
 
 
@@ -78,16 +87,66 @@ def test_default_plan_meets_the_issue_targets() -> None:
     assert len(evaluation_contexts()) == 62
 
 
-def test_training_set_is_disjoint_from_the_test_split() -> None:
+def test_training_set_follows_the_benchmark_premise() -> None:
+    """Known contexts, new concepts: training shows every evaluation context but the held-out
+    ones, never a test concept, a look-alike of one or a test chimera's pairing; support
+    images are shot in rooms no query uses."""
     plan = plan_dataset(SyntheticConfig())
     test_names = {c.name for c in plan.concepts}
     training_names = {name for pair in plan.training for name in pair.concepts}
-    assert training_names and not training_names & test_names
-    test_labels = {c.label for c in evaluation_contexts()}
-    assert not test_labels & {c.label for c in training_contexts()}
-    assert {pair.context for pair in plan.training} <= {c.label for c in training_contexts()}
+    assert len(training_names) >= 300 and not training_names & test_names
+    shown = {pair.context for pair in plan.training}
+    evaluation = {c.label: c for c in evaluation_contexts()}
+    held_out = {c.label for c in evaluation.values() if c.key in HELD_OUT_CONTEXTS}
+    assert len(HELD_OUT_CONTEXTS) == 8 and len(held_out) == 8
+    assert {evaluation[label].kind for label in held_out} == set(KINDS)
+    assert not shown & held_out
+    assert set(evaluation) - held_out <= shown
+    assert {c.label for c in training_contexts()} <= {c.label for c in evaluation.values()} | {
+        c.label for c in training_only_contexts()
+    }
     assert all("*" not in pair.caption for pair in plan.training)
-    assert len(plan.training) == 1200
+    assert len(plan.training) == 24000
+    assert len({pair.caption for pair in plan.training}) > 0.6 * len(plan.training)
+    # positives: the images of one scene; two per scene
+    scenes: dict[int, set[tuple[tuple[str, ...], str]]] = {}
+    for pair in plan.training:
+        scenes.setdefault(pair.scene, set()).add((pair.concepts, pair.context))
+    assert len(scenes) == 12000 and all(len(v) == 1 for v in scenes.values())
+    by_name = {}
+    for job in plan.jobs:
+        for concept in job.concepts:
+            by_name[concept.name] = concept
+    pairings = {frozenset(c.categories) for c in plan.concepts if c.chimeric}
+    for name in training_names:
+        concept = by_name[name]
+        assert not any(resembles(concept, test) for test in plan.concepts)
+        assert not concept.chimeric or frozenset(concept.categories) not in pairings
+    support_rooms = {room.key for room in SUPPORT_ROOMS}
+    query_rooms = {row.context.key for row in plan.rows if row.context is not None}
+    assert not support_rooms & query_rooms
+    support_jobs = [job for job in plan.jobs if any("support__" in f for f in job.files)]
+    assert {job.context.key for job in support_jobs} == support_rooms
+
+
+def test_captions_are_varied_true_and_say_when_a_flip_is_allowed() -> None:
+    concept = design_concepts(np.random.default_rng(1), 1, 0, set())[0]
+    colour = concept.part("body").colour
+    rng = np.random.default_rng(0)
+    kitchen = next(c for c in evaluation_contexts() if c.key == "kitchen")
+    texts = {caption(kitchen, [concept], rng) for _ in range(200)}
+    assert len(texts) >= 10
+    for text in texts:
+        assert "in a kitchen" in text and colour in text and concept.categories[0] in text
+    left = next(c for c in evaluation_contexts() if c.key == "left")
+    assert not flippable(left, caption(left, [concept], rng))
+    mirrored = next(c for c in training_only_contexts() if c.key == "mirrored")
+    assert not flippable(mirrored, caption(mirrored, [concept], rng))
+    assert flippable(kitchen, caption(kitchen, [concept], rng))
+    pair = next(c for c in evaluation_contexts() if c.key == "next_to")
+    other = design_concepts(np.random.default_rng(2), 1, 0, set())[0]
+    two = caption(pair, [concept, other], rng)
+    assert " next to " in two and ": its " not in two  # short forms only with two concepts
 
 
 def test_chimeras_combine_two_categories() -> None:
@@ -126,6 +185,9 @@ def test_tiny_dataset_loads_in_the_conconchi_layout(tiny_root: Path) -> None:
     assert np.array_equal(pixels[..., 0], pixels[..., 1])
     pairs = load_training_pairs(tiny_root)
     assert len(pairs) == 4 and all(p.path.is_file() and "*" not in p.caption for p in pairs)
+    with Image.open(pairs[0].path) as image:
+        assert image.size == (40, 40)  # training images at their own size
+    assert [p.scene for p in pairs] == [0, 0, 1, 1]
 
 
 def test_same_seed_same_bytes_and_resume(tiny_root: Path, tmp_path: Path) -> None:

@@ -37,7 +37,21 @@ def _train_embedder(args: argparse.Namespace) -> int:
             f"{out} already holds an embedder checkpoint; pass --resume to continue it or "
             "--overwrite to start over"
         )
+    if args.validate_every and not args.validate_on:
+        raise InputError("--validate-every needs --validate-on VAL (a dataset of another seed)")
     pairs = load_caption_pairs(Path(args.data), preset.model.image_size, progress=not args.quiet)
+    validate = None
+    if args.validate_on:
+        from kdpe_gym.retrieval.embedders.validation import load_validation_set, validation_scores
+
+        held = load_validation_set(
+            args.validate_on, preset.model.image_size, progress=not args.quiet
+        )
+
+        def validate(model):
+            return validation_scores(model, held)
+
+    every = args.validate_every if args.validate_every is not None else preset.save_every
     try:
         train_embedder(
             pairs,
@@ -46,6 +60,8 @@ def _train_embedder(args: argparse.Namespace) -> int:
             resume=args.resume,
             overwrite=args.overwrite,
             progress=not args.quiet,
+            validate=validate,
+            validate_every=every if validate is not None else 0,
         )
     except KeyboardInterrupt:
         print(
@@ -59,6 +75,8 @@ def _train_embedder(args: argparse.Namespace) -> int:
         f"embedder complete: {out} ({training['steps_done']} steps on {training['pairs']} pairs, "
         f"final loss {training['loss']:.4f}, {training['wall_s']:.0f} s of training)"
     )
+    if training.get("best_step") is not None:
+        print(f"best validation score at step {training['best_step']}: {out / 'best'}")
     return 0
 
 
@@ -85,6 +103,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--lr", type=float, help="peak learning rate (default: the preset's)")
     parser.add_argument("--seed", type=int, help="training seed (default: the preset's, 0)")
     parser.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
+    parser.add_argument(
+        "--validate-on",
+        help="dataset folder of another seed (kdpe-gym retrieval-data --seed 1 --training-pairs "
+        "0) whose test split scores the model during training; the best model goes to OUT/best",
+    )
+    parser.add_argument(
+        "--validate-every", type=int, help="steps between validations (default: save_every)"
+    )
     parser.add_argument("--resume", action="store_true", help="continue an unfinished run")
     parser.add_argument("--overwrite", action="store_true", help="start over in --out")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")

@@ -1,10 +1,11 @@
 """The synthetic training split's image–caption pairs, decoded at the embedder's input size.
 
-``kdpe-gym retrieval-data`` writes, beside a dataset, a seed-disjoint training set (other
-concepts, other contexts; :func:`kdpe_gym.retrieval.synthetic.load_training_pairs` reads it).
-The embedder trains on those pairs only, so no test concept or context is ever seen in
-training. Images are resized here once, with the same function the embedder applies at
-inference, and kept in memory as uint8.
+``kdpe-gym retrieval-data`` writes, beside a dataset, a pre-training set of other concepts in
+the known contexts (:func:`kdpe_gym.retrieval.synthetic.load_training_pairs` reads it).
+The embedder trains on those pairs only, so no test concept is ever seen in training. Images
+are resized here once, with the same function the embedder applies at inference, and kept in
+memory as uint8. Pairs showing the same concepts in the same context form one group (positives
+of each other, whatever the camera or the caption's wording).
 """
 
 from __future__ import annotations
@@ -40,6 +41,14 @@ def load_caption_pairs(root: Path, image_size: int, progress: bool = True) -> Ca
     for pair in tqdm(pairs, desc="load pairs", disable=not progress):
         small = images_to_tensor([load_image(pair.path)], image_size)[0]
         images.append((small.permute(1, 2, 0) * 255).round().to(torch.uint8).numpy())
+    scenes = {
+        key: number
+        for number, key in enumerate(dict.fromkeys((p.concepts, p.context) for p in pairs))
+    }
     return CaptionedImages(
-        images=images, captions=[pair.caption for pair in pairs], source=str(root.resolve())
+        images=images,
+        captions=[pair.caption for pair in pairs],
+        source=str(root.resolve()),
+        groups=[scenes[(pair.concepts, pair.context)] for pair in pairs],
+        flippable=[pair.flippable for pair in pairs],
     )

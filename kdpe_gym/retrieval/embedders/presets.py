@@ -1,10 +1,13 @@
 """Named configurations of ``kdpe-gym train-embedder``: architecture plus optimisation.
 
-- ``cpu-small`` (the default): a 2.0 M-parameter CNN on 48×48 images and a 2-layer, 128-wide
-  text transformer over 64 tokens (6.7 M parameters, 6.3 M of them the BPE token table,
-  mostly rows the captions never use; 8.7 M in all), 600 steps at batch 64 (32 epochs of the default
-  1200 training pairs); sized for ≤ 20 min on one core of an otherwise idle 2-core CPU (the
-  README's measured run says what it took on the shared machine).
+- ``cpu-small`` (the default, the demo's): a 2.0 M-parameter CNN on 48×48 images and a
+  2-layer, 128-wide text transformer over 64 tokens (6.7 M parameters, 6.3 M of them the BPE
+  token table, mostly rows the captions never use; 8.7 M in all), 600 steps at batch 64; sized
+  for ≤ 20 min on one core of an otherwise idle 2-core CPU.
+- ``cpu-base``: the preset for science on a CPU: a 3.1 M-parameter CNN on 64×64 images and a
+  3-layer, 160-wide text transformer, 3000 steps at batch 128, with caption-preserving
+  augmentations; ≈ 1.6 s a step on 2 cores, so ≈ 80 min (≤ 2 h with validation; the results
+  pages say what it took and show its validation curve).
 - ``gpu-base``: a wider, deeper model at 96×96 for a GPU (not measured here).
 - ``tiny``: a few-second model for tests; it learns nothing useful.
 """
@@ -31,6 +34,10 @@ class EmbedderPreset:
             token embeddings or the temperature).
         warmup_steps: linear warm-up length.
         jitter: pixels of random translation (reflect-padded crop) applied to training images.
+        crop_scale: smallest side share of the random crop (resized back); 1 turns it off.
+        brightness: brightness factors are drawn in ``1 ± brightness`` (0: off).
+        contrast: contrast factors are drawn in ``1 ± contrast`` (0: off).
+        flip: flip pairs whose caption allows it, with probability 1/2.
         save_every: steps between resumable checkpoints.
         seed: seed of the weights' initialisation, the batch draws and the augmentation.
     """
@@ -43,6 +50,10 @@ class EmbedderPreset:
     weight_decay: float = 0.05
     warmup_steps: int = 100
     jitter: int = 3
+    crop_scale: float = 1.0
+    brightness: float = 0.0
+    contrast: float = 0.0
+    flip: bool = False
     save_every: int = 100
     seed: int = 0
 
@@ -52,6 +63,10 @@ class EmbedderPreset:
                 raise InputError(f"{name} must be positive, got {getattr(self, name)}")
         if self.batch_size < 2:
             raise InputError("batch_size must be at least 2 (contrastive negatives)")
+        if not 0.0 < self.crop_scale <= 1.0:
+            raise InputError(f"crop_scale must lie in (0, 1], got {self.crop_scale}")
+        if not (0.0 <= self.brightness < 1.0 and 0.0 <= self.contrast < 1.0):
+            raise InputError("brightness and contrast must lie in [0, 1)")
 
     def with_overrides(self, **changes) -> EmbedderPreset:
         """A copy with some fields replaced (``None`` values are ignored)."""
@@ -68,6 +83,10 @@ class EmbedderPreset:
             "weight_decay": self.weight_decay,
             "warmup_steps": self.warmup_steps,
             "jitter": self.jitter,
+            "crop_scale": self.crop_scale,
+            "brightness": self.brightness,
+            "contrast": self.contrast,
+            "flip": self.flip,
             "save_every": self.save_every,
             "seed": self.seed,
         }
@@ -96,7 +115,34 @@ PRESETS: dict[str, EmbedderPreset] = {
         steps=600,
         batch_size=64,
         warmup_steps=50,
+        crop_scale=0.85,
+        brightness=0.1,
+        contrast=0.1,
+        flip=True,
         save_every=50,
+    ),
+    "cpu-base": EmbedderPreset(
+        name="cpu-base",
+        model=DualEncoderConfig(
+            embed_dim=160,
+            image_size=64,
+            image_channels=(40, 80, 160, 320),
+            stem_channels=24,
+            context_length=64,
+            text_width=160,
+            text_layers=3,
+            text_heads=4,
+        ),
+        steps=3000,
+        batch_size=128,
+        lr=1.5e-3,
+        warmup_steps=200,
+        jitter=3,
+        crop_scale=0.85,
+        brightness=0.1,
+        contrast=0.1,
+        flip=True,
+        save_every=250,
     ),
     "gpu-base": EmbedderPreset(
         name="gpu-base",

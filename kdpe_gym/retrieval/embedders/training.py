@@ -1,10 +1,18 @@
 """Contrastive training of the compact dual encoder on image–caption pairs (CLIP's objective).
 
-One step draws ``batch_size`` pairs, embeds the images (with a small random translation) and
-the captions, and minimises the symmetric cross-entropy of the scaled cosine-similarity matrix.
-The synthetic training split renders several views of each (concept, context) and so repeats
-captions; pairs with the *same caption* in a batch are all treated as positives (the target row
-is uniform over them) instead of as false negatives.
+One step draws ``batch_size`` pairs, embeds the images (augmented by :func:`augment`) and the
+captions, and minimises the symmetric cross-entropy of the scaled cosine-similarity matrix.
+Pairs of the same *group* (the synthetic set's scene: the same concepts in the same context,
+whatever the camera and the caption's wording) or with the same caption text are all treated
+as positives of each other (the target row is uniform over them) instead of as false
+negatives. Augmentations keep the caption true: a crop that keeps most of the image, a
+translation, brightness and contrast changes that do not change a hue (a described colour
+stays that colour) and a horizontal flip only where the pair allows it (no left/right in the
+caption, no mirror rendition).
+
+A validation callback (``validate``) may score the model every ``validate_every`` steps on
+another dataset; the scores form the learning curve stored in the checkpoint, and the best
+model so far is kept in ``OUT/best`` (:data:`BEST_DIR`).
 
 Reproducibility: the model is initialised from ``preset.seed`` inside a ``torch.random.fork_rng``
 scope (the caller's global stream is untouched); step ``s`` draws its batch and augmentation
@@ -16,7 +24,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,6 +41,8 @@ from kdpe_gym.retrieval.embedders.presets import EmbedderPreset
 from kdpe_gym.retrieval.embedders.tokenizer import PromptTokenizer
 
 MAX_LOGIT_SCALE = float(np.log(100.0))
+BEST_DIR = "best"
+"""Sub-folder of the checkpoint that holds the model with the best validation score."""
 
 
 @dataclass(frozen=True)
@@ -43,11 +53,17 @@ class CaptionedImages:
         images: H×W×3 uint8 images.
         captions: one caption per image.
         source: where the pairs came from (recorded in the checkpoint).
+        groups: per pair, a group id: pairs of one group are positives of each other (the
+            synthetic set's scene); ``None``: only pairs with the same caption are.
+        flippable: per pair, whether a horizontal flip keeps its caption true; ``None``:
+            never flip.
     """
 
     images: Sequence[np.ndarray]
     captions: Sequence[str]
     source: str = "in-memory"
+    groups: Sequence[int] | None = None
+    flippable: Sequence[bool] | None = None
 
     def __post_init__(self) -> None:
         if len(self.images) != len(self.captions):
@@ -56,13 +72,22 @@ class CaptionedImages:
             )
         if len(self.images) < 2:
             raise InputError("contrastive training needs at least 2 image-caption pairs")
+        for name in ("groups", "flippable"):
+            values = getattr(self, name)
+            if values is not None and len(values) != len(self.images):
+                raise InputError(f"{len(values)} {name} for {len(self.images)} training pairs")
 
     def fingerprint(self) -> str:
-        """SHA-256 over the captions and image bytes (a resumed run must see the same data)."""
+        """SHA-256 over the captions, image bytes, groups and flip flags (a resumed run must
+        see the same data)."""
         digest = hashlib.sha256()
         for image, caption in zip(self.images, self.captions, strict=True):
             digest.update(caption.encode())
             digest.update(np.ascontiguousarray(image).tobytes())
+        if self.groups is not None:
+            digest.update(np.asarray(self.groups, dtype=np.int64).tobytes())
+        if self.flippable is not None:
+            digest.update(np.asarray(self.flippable, dtype=np.bool_).tobytes())
         return digest.hexdigest()
 
 
@@ -87,15 +112,58 @@ def translate(images: torch.Tensor, jitter: int, generator: torch.Generator) -> 
     )
 
 
+def augment(
+    images: torch.Tensor,
+    preset: EmbedderPreset,
+    flippable: torch.Tensor,
+    generator: torch.Generator,
+) -> torch.Tensor:
+    """The caption-preserving augmentations of ``preset`` applied to a ``(B, 3, S, S)`` batch
+    in [0, 1]: a crop of a random share in ``[crop_scale, 1]`` of the side, resized back; the
+    translation of :func:`translate`; brightness and contrast factors in ``1 ± brightness`` and
+    ``1 ± contrast`` (no hue change); a horizontal flip, with probability 1/2, where
+    ``flippable``. Every draw comes from ``generator``, in a fixed order."""
+    count, _, size, _ = images.shape
+    if preset.crop_scale < 1.0:
+        shares = preset.crop_scale + (1.0 - preset.crop_scale) * torch.rand(
+            count, generator=generator
+        )
+        corners = torch.rand((count, 2), generator=generator)
+        crops = []
+        for i in range(count):
+            side = max(8, round(float(shares[i]) * size))
+            y, x = (int(v) for v in (corners[i] * (size - side)).round().tolist())
+            patch = images[i : i + 1, :, y : y + side, x : x + side]
+            crops.append(F.interpolate(patch, size=(size, size), mode="bilinear"))
+        images = torch.cat(crops)
+    images = translate(images, preset.jitter, generator)
+    if preset.brightness > 0 or preset.contrast > 0:
+        factors = 1.0 + (2.0 * torch.rand((count, 2), generator=generator) - 1.0) * torch.tensor(
+            [preset.brightness, preset.contrast]
+        )
+        mean = images.mean(dim=(1, 2, 3), keepdim=True)
+        images = (images - mean) * factors[:, 1, None, None, None] + mean
+        images = (images * factors[:, 0, None, None, None]).clamp(0.0, 1.0)
+    if preset.flip:
+        flips = (torch.rand(count, generator=generator) < 0.5) & flippable
+        images = torch.where(flips[:, None, None, None], images.flip(-1), images)
+    return images
+
+
 def contrastive_loss(
     image_embeddings: torch.Tensor,
     text_embeddings: torch.Tensor,
     caption_ids: torch.Tensor,
     logit_scale: torch.Tensor,
+    group_ids: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """Symmetric InfoNCE where every pair with the same caption id is a positive."""
+    """Symmetric InfoNCE where every pair with the same caption id, or the same group id when
+    groups are given, is a positive."""
     logits = logit_scale.exp() * image_embeddings @ text_embeddings.T
-    positives = (caption_ids[:, None] == caption_ids[None, :]).float()
+    positives = caption_ids[:, None] == caption_ids[None, :]
+    if group_ids is not None:
+        positives = positives | (group_ids[:, None] == group_ids[None, :])
+    positives = positives.float()
     targets = positives / positives.sum(dim=1, keepdim=True)
     return 0.5 * (F.cross_entropy(logits, targets) + F.cross_entropy(logits.T, targets))
 
@@ -143,6 +211,8 @@ def train_embedder(
     resume: bool = False,
     overwrite: bool = False,
     progress: bool = True,
+    validate: Callable[[CompactDualEncoder], dict[str, float]] | None = None,
+    validate_every: int = 0,
 ) -> Path:
     """Train a compact dual encoder on ``pairs`` and write its checkpoint folder ``out``.
 
@@ -154,6 +224,9 @@ def train_embedder(
             a finished one is returned as is.
         overwrite: start over even if ``out`` holds a checkpoint.
         progress: show a tqdm bar.
+        validate: scores the model (in eval mode, no gradients) on a validation set; its
+            ``"score"`` entry chooses the model kept in ``out/best``. ``None``: no validation.
+        validate_every: steps between validations (and at the last step); 0 turns them off.
 
     Returns:
         ``out``.
@@ -168,6 +241,10 @@ def train_embedder(
     tokenizer = PromptTokenizer(preset.model.context_length)
     caption_index = {caption: i for i, caption in enumerate(dict.fromkeys(pairs.captions))}
     caption_ids = torch.tensor([caption_index[c] for c in pairs.captions])
+    group_ids = None if pairs.groups is None else torch.tensor(list(pairs.groups))
+    flippable = torch.zeros(len(caption_ids), dtype=torch.bool)
+    if pairs.flippable is not None:
+        flippable = torch.tensor([bool(v) for v in pairs.flippable])
     token_ids = tokenizer.tokenize(list(caption_index))
     images = (images_to_tensor(pairs.images, preset.model.image_size) * 255).round().to(torch.uint8)
     fingerprint = pairs.fingerprint()
@@ -178,6 +255,7 @@ def train_embedder(
     optimizer = _optimizer(model, preset)
     scheduler = _schedule(optimizer, preset)
     start, wall_before, last_loss = 0, 0.0, float("nan")
+    curve: list[dict[str, float]] = []
     if exists and resume and not overwrite:
         description = checkpoints.read_description(out)
         training = description["training"]
@@ -200,8 +278,26 @@ def train_embedder(
         start = int(state["step"])
         wall_before = float(training.get("wall_s", 0.0))
         last_loss = float(training.get("loss", float("nan")))
+        curve = [dict(point) for point in training.get("validation", [])]
 
     vocabulary = _vocabulary_ids(tokenizer, token_ids)
+
+    def description(step: int, wall: float) -> dict:
+        best = max(curve, key=lambda point: point["score"]) if curve else None
+        return {
+            "preset": preset.to_json(),
+            "steps_done": step,
+            "pairs": len(pairs.captions),
+            "distinct_captions": len(caption_index),
+            "data": pairs.source,
+            "data_sha256": fingerprint,
+            "loss": last_loss,
+            "wall_s": round(wall, 2),
+            "parameters": parameter_count(model),
+            "torch": torch.__version__,
+            "validation": curve,
+            "best_step": None if best is None else int(best["step"]),
+        }
 
     def save(step: int, wall: float) -> None:
         complete = step >= preset.steps
@@ -209,18 +305,7 @@ def train_embedder(
             out,
             model,
             vocabulary,
-            training={
-                "preset": preset.to_json(),
-                "steps_done": step,
-                "pairs": len(pairs.captions),
-                "distinct_captions": len(caption_index),
-                "data": pairs.source,
-                "data_sha256": fingerprint,
-                "loss": last_loss,
-                "wall_s": round(wall, 2),
-                "parameters": parameter_count(model),
-                "torch": torch.__version__,
-            },
+            training=description(step, wall),
             complete=complete,
             training_state={
                 "optimizer": optimizer.state_dict(),
@@ -244,12 +329,16 @@ def train_embedder(
         generator = step_generator(preset.seed, step)
         count = len(caption_ids)
         batch = torch.randperm(count, generator=generator)[: min(preset.batch_size, count)]
-        batch_images = translate(images[batch].float() / 255.0, preset.jitter, generator)
+        batch_images = augment(images[batch].float() / 255.0, preset, flippable[batch], generator)
         batch_captions = caption_ids[batch]
         image_embeddings = model.encode_images(batch_images)
         text_embeddings = model.encode_token_ids(token_ids[batch_captions])
         loss = contrastive_loss(
-            image_embeddings, text_embeddings, batch_captions, model.logit_scale
+            image_embeddings,
+            text_embeddings,
+            batch_captions,
+            model.logit_scale,
+            None if group_ids is None else group_ids[batch],
         )
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -260,8 +349,29 @@ def train_embedder(
         last_loss = float(loss.detach())
         bar.set_postfix(loss=f"{last_loss:.3f}")
         done = step + 1
-        if done % preset.save_every == 0 or done == preset.steps:
-            save(done, wall_before + time.perf_counter() - started)
+        wall = wall_before + time.perf_counter() - started
+        due = validate_every > 0 and (done % validate_every == 0 or done == preset.steps)
+        if validate is not None and due:
+            model.eval()
+            with torch.no_grad():
+                scores = {key: float(value) for key, value in validate(model).items()}
+            model.train()
+            if "score" not in scores:
+                raise InputError("the validation callback must return a 'score' entry")
+            improved = not curve or scores["score"] > max(p["score"] for p in curve)
+            curve.append({"step": done, "wall_s": round(wall, 2), **scores})
+            if improved:
+                checkpoints.save_checkpoint(
+                    out / BEST_DIR, model, vocabulary, training=description(done, wall),
+                    complete=True,
+                )  # fmt: skip
+            bar.write(
+                f"validation at step {done}: "
+                + ", ".join(f"{key} {value:.4f}" for key, value in scores.items())
+            )
+            wall = wall_before + time.perf_counter() - started
+        if done % preset.save_every == 0 or done == preset.steps or due:
+            save(done, wall)
     bar.close()
     if start >= preset.steps:
         save(preset.steps, wall_before)

@@ -14,7 +14,7 @@ crafted from two tools). Descriptions come from the construction:
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -375,6 +375,61 @@ def design_concepts(
     # Chimeras are mixed in among the common concepts rather than listed last.
     shuffled = [designs[int(i)] for i in rng.permutation(len(designs))]
     return tuple(shuffled)
+
+
+def resembles(candidate: ConceptDesign, reference: ConceptDesign) -> bool:
+    """Whether ``candidate`` could be mistaken for ``reference``: the same categories and either
+    the same body colour or the same top part (recipe and colour), the two things the
+    discriminative description names."""
+    if candidate.categories != reference.categories:
+        return False
+    same_body = candidate.part("body").colour == reference.part("body").colour
+    top, other = candidate.part("top"), reference.part("top")
+    same_top = (top.recipe, top.colour) == (other.recipe, other.colour)
+    return same_body or same_top
+
+
+def design_training_concepts(
+    rng: np.random.Generator,
+    count: int,
+    chimeras: int,
+    avoid: Sequence[ConceptDesign],
+    taken_names: set[str],
+) -> tuple[ConceptDesign, ...]:
+    """``count`` pre-training concepts (``chimeras`` chimeric) none of which resembles a concept
+    of ``avoid`` (:func:`resembles`) or pairs the categories of one of its chimeras, so an
+    embedder trained on them has seen the categories, colours and parts of the evaluation
+    concepts but never one of them, nor one of their chimera pairings."""
+    if not 0 <= chimeras <= count:
+        raise ValueError(f"chimeras must lie in [0, {count}], got {chimeras}")
+    pairings = {frozenset(c.categories) for c in avoid if c.chimeric}
+    designs: list[ConceptDesign] = []
+    order = [CATEGORIES[int(i)] for i in rng.permutation(len(CATEGORIES))]
+    attempts = 0
+    while len(designs) < count:
+        attempts += 1
+        if attempts > 200 * count + 1000:
+            raise RuntimeError("could not draw enough training concepts unlike the test ones")
+        if len(designs) < count - chimeras:
+            categories: tuple[Category, ...] = (order[len(designs) % len(order)],)
+            parts = tuple(_draw_part(rng, categories[0], role) for role in ROLES)
+        else:
+            picked = rng.choice(len(CATEGORIES), 2, replace=False)
+            categories = tuple(CATEGORIES[int(i)] for i in picked)
+            if frozenset(c.name for c in categories) in pairings:
+                continue
+            parts = (
+                _draw_part(rng, categories[0], "base"),
+                _draw_part(rng, categories[0], "body"),
+                _draw_part(rng, categories[1], "top"),
+                _draw_part(rng, categories[1], "side"),
+            )
+        names = tuple(c.name for c in categories)
+        probe = ConceptDesign("", names, parts)
+        if any(resembles(probe, reference) for reference in avoid):
+            continue
+        designs.append(ConceptDesign(_name(rng, names, taken_names), names, parts))
+    return tuple(designs)
 
 
 def lookalike(rng: np.random.Generator, concept: ConceptDesign, taken: set[str]) -> ConceptDesign:

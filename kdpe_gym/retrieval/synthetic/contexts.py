@@ -5,9 +5,16 @@ A context has a label with one ``*`` per concept ("``*`` in a kitchen", "``*`` i
 room (floor, sky, light), a view, a pose, an accessory, a prop, a property change, a relation
 between several concepts, or a rendition filter applied to the rendered image.
 
-Two catalogues with no label in common: :func:`evaluation_contexts` (the test split, 62
-contexts) and :func:`training_contexts` (the embedder-training set), so that neither the
-concepts nor the contexts of the test split appear in training.
+The benchmark's premise (a *known* context, a *new* concept) decides what training sees:
+
+- :func:`evaluation_contexts`: the 62 contexts of the test split;
+- :data:`HELD_OUT_CONTEXTS`: one evaluation context per kind that training never shows, so the
+  report can compare seen with held-out contexts (context generalisation);
+- :func:`training_only_contexts`: contexts of the training set that no test query uses;
+- :func:`training_contexts`: what the embedder-training set renders: every evaluation context
+  except the held-out ones, plus the training-only ones;
+- :data:`SUPPORT_ROOMS`: neutral rooms where support images are shot and nothing else is, so
+  a support image's background matches no query's room.
 """
 
 from __future__ import annotations
@@ -25,6 +32,9 @@ KINDS: tuple[str, ...] = (
     "rendition",
 )
 """Context kinds (ConCon-Chi's, without interaction with a person: there is no person here)."""
+
+SUPPORT_KIND = "support"
+"""Kind of the contexts support images are shot in (never a query's kind)."""
 
 
 @dataclass(frozen=True)
@@ -93,7 +103,7 @@ class Context:
         return self.label.count("*")
 
     def __post_init__(self) -> None:
-        if self.kind not in KINDS:
+        if self.kind not in KINDS and self.kind != SUPPORT_KIND:
             raise ValueError(f"unknown context kind {self.kind!r}")
         if self.arity < 1:
             raise ValueError(f"context {self.key!r}: the label needs at least one '*'")
@@ -376,8 +386,59 @@ def evaluation_contexts() -> tuple[Context, ...]:
     )
 
 
-def training_contexts() -> tuple[Context, ...]:
-    """The contexts of the embedder-training set; no label is shared with the test split."""
+HELD_OUT_CONTEXTS: frozenset[str] = frozenset(
+    {
+        "bedroom",
+        "low_angle",
+        "floating",
+        "bow_tie",
+        "no_sides",
+        "can",
+        "posterised",
+        "on_top_of",
+    }
+)
+"""Keys of the evaluation contexts (one per kind) that the embedder-training set never shows."""
+
+SUPPORT_ROOMS: tuple[Context, ...] = tuple(
+    Context(f"support_{name}", "a photo of *", SUPPORT_KIND, room=room)
+    for name, room in (
+        (
+            "sage",
+            Room(
+                (0.58, 0.66, 0.56), (0.55, 0.63, 0.53), "plain", (0.8, 0.86, 0.8), (0.62, 0.7, 0.62)
+            ),
+        ),
+        (
+            "sand",
+            Room(
+                (0.76, 0.7, 0.6), (0.72, 0.66, 0.56), "plain", (0.92, 0.88, 0.8), (0.75, 0.7, 0.62)
+            ),
+        ),
+        (
+            "slate",
+            Room(
+                (0.42, 0.46, 0.52), (0.4, 0.44, 0.5), "plain", (0.7, 0.75, 0.82), (0.5, 0.55, 0.62)
+            ),
+        ),
+        (
+            "lilac",
+            Room(
+                (0.68, 0.62, 0.74),
+                (0.65, 0.59, 0.71),
+                "plain",
+                (0.88, 0.84, 0.92),
+                (0.7, 0.65, 0.76),
+            ),
+        ),
+    )
+)
+"""The rooms of support images: plain backdrops no query context uses (not the studio, which is
+the room of every context that does not change the room)."""
+
+
+def training_only_contexts() -> tuple[Context, ...]:
+    """Contexts of the embedder-training set that no test query uses."""
     return (
         *_TRAINING_ROOMS,
         Context(
@@ -410,3 +471,11 @@ def training_contexts() -> tuple[Context, ...]:
         Context("far_apart", "* far away from *", "interaction_concept", relation="far_apart"),
         Context("stacked_three", "* on * on *", "interaction_concept", relation="stacked_three"),
     )
+
+
+def training_contexts() -> tuple[Context, ...]:
+    """The contexts of the embedder-training set: the evaluation contexts that are not held out
+    (the benchmark's premise: the context is known, the concept is new) and the training-only
+    ones."""
+    seen = tuple(c for c in evaluation_contexts() if c.key not in HELD_OUT_CONTEXTS)
+    return (*seen, *training_only_contexts())

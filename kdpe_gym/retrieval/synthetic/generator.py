@@ -11,10 +11,10 @@ same bytes as an uninterrupted one.
 
 Output::
 
-    OUT/data/annotations/train.json   one row per test concept: its support images (studio)
+    OUT/data/annotations/train.json   one row per test concept: its support images (support rooms)
     OUT/data/annotations/test.json    queries (+ negative rows), ConCon-Chi's keys
     OUT/data/images/*.png
-    OUT/training_pairs/captions.jsonl image–caption pairs of other concepts and contexts
+    OUT/training_pairs/captions.jsonl image–caption pairs of other concepts (pre-training)
     OUT/training_pairs/images/*.png
     OUT/kdpe_gym_synthetic.json       the config, completion flag and Table 7.1 statistics
 """
@@ -36,8 +36,16 @@ from tqdm import tqdm
 
 from kdpe_gym.errors import InputError
 from kdpe_gym.retrieval.datasets import dataset_statistics, load_conconchi
-from kdpe_gym.retrieval.synthetic.concepts import ConceptDesign, design_concepts, lookalike
+from kdpe_gym.retrieval.synthetic.captions import caption as draw_caption
+from kdpe_gym.retrieval.synthetic.captions import flippable
+from kdpe_gym.retrieval.synthetic.concepts import (
+    ConceptDesign,
+    design_concepts,
+    design_training_concepts,
+    lookalike,
+)
 from kdpe_gym.retrieval.synthetic.contexts import (
+    SUPPORT_ROOMS,
     Context,
     evaluation_contexts,
     training_contexts,
@@ -46,7 +54,7 @@ from kdpe_gym.retrieval.synthetic.contexts import (
 MANIFEST = "kdpe_gym_synthetic.json"
 TRAINING_DIR = "training_pairs"
 CAPTIONS = "captions.jsonl"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 PNG_COMPRESS_LEVEL = 3
 SUPPORT_LABEL = "a photo of *"
 IMAGES_PREFIX = "data/images/"
@@ -62,7 +70,8 @@ class SyntheticConfig:
         chimeras: how many of them are chimeric.
         images_per_query: images rendered per (concepts, context) query, each from its own
             viewpoint and lighting.
-        support_images: support images per concept (train split), in the studio.
+        support_images: support images per concept (train split), each in one of the
+            support rooms (``contexts.SUPPORT_ROOMS``, used by no query).
         image_size: square image side in pixels.
         coverage: share of the concepts each single-concept context is applied to.
         pairs_per_context: concept pairs per two-concept context.
@@ -70,9 +79,12 @@ class SyntheticConfig:
         negative_images: pool images of look-alike concepts that answer no query.
         contexts_per_kind: keep only the first N contexts of each kind (small test sets);
             ``None`` keeps all 62.
-        training_concepts: concepts of the embedder-training set (none is a test concept).
+        training_concepts: concepts of the embedder-training set; none resembles a test
+            concept or repeats a test chimera's pairing (``concepts.resembles``).
         training_chimeras: how many of them are chimeric.
         training_pairs: image–caption pairs of the training set (0: none).
+        training_views: images rendered per training scene (the positives of one scene).
+        training_image_size: side of the training images in pixels.
     """
 
     seed: int = 0
@@ -86,9 +98,11 @@ class SyntheticConfig:
     triples_per_context: int = 8
     negative_images: int = 150
     contexts_per_kind: int | None = None
-    training_concepts: int = 24
-    training_chimeras: int = 6
-    training_pairs: int = 1200
+    training_concepts: int = 320
+    training_chimeras: int = 50
+    training_pairs: int = 24000
+    training_views: int = 2
+    training_image_size: int = 96
 
     def __post_init__(self) -> None:
         positive = ("concepts", "images_per_query", "support_images")
@@ -101,8 +115,11 @@ class SyntheticConfig:
             raise InputError(f"chimeras must lie in [0, concepts={self.concepts}]")
         if not 0 < self.coverage <= 1:
             raise InputError(f"coverage must lie in (0, 1], got {self.coverage}")
-        if self.image_size < 32:
-            raise InputError(f"image_size must be >= 32 pixels, got {self.image_size}")
+        for name in ("image_size", "training_image_size"):
+            if getattr(self, name) < 32:
+                raise InputError(f"{name} must be >= 32 pixels, got {getattr(self, name)}")
+        if self.training_views < 1:
+            raise InputError(f"training_views must be >= 1, got {self.training_views}")
         for name in (
             "pairs_per_context",
             "triples_per_context",
@@ -127,12 +144,14 @@ class SyntheticConfig:
 
 @dataclass(frozen=True)
 class SceneJob:
-    """One scene to render: its concepts, context, output files and view seed."""
+    """One scene to render: its concepts, context, output files, view seed and image side
+    (``None``: the dataset's ``image_size``)."""
 
     concepts: tuple[ConceptDesign, ...]
     context: Context | None
     files: tuple[str, ...]
     view_seed: int
+    image_size: int | None = None
 
 
 @dataclass(frozen=True)
@@ -155,6 +174,8 @@ class TrainingPairPlan:
     concepts: tuple[str, ...]
     context: str
     kind: str
+    scene: int
+    flippable: bool
 
 
 @dataclass(frozen=True)
@@ -211,17 +232,6 @@ def _draw_groups(
     return groups
 
 
-def _caption(context: Context, concepts: Sequence[ConceptDesign], rng: np.random.Generator) -> str:
-    """The context's label with each ``*`` replaced by a description of its concept."""
-    text = context.label
-    for concept in concepts:
-        _, discriminative, rich = concept.descriptions()
-        # Two captions in three use the short description, one the full one.
-        description = (discriminative, rich, discriminative)[int(rng.integers(3))]
-        text = text.replace("*", description, 1)
-    return text
-
-
 def plan_dataset(config: SyntheticConfig) -> DatasetPlan:
     """Decide every concept, query, file name and view seed of the dataset from ``config``."""
     streams = np.random.SeedSequence(config.seed).spawn(6)
@@ -237,12 +247,14 @@ def plan_dataset(config: SyntheticConfig) -> DatasetPlan:
         return int(view_rng.integers(2**62))
 
     support = []
-    for concept in concepts:
+    for number, concept in enumerate(concepts):
         files = tuple(
             f"data/images/support__{concept.name}__{i}.png" for i in range(config.support_images)
         )
         support.append(files)
-        jobs.append(SceneJob((concept,), None, files, view_seed()))
+        for i, file in enumerate(files):
+            room = SUPPORT_ROOMS[(number + i) % len(SUPPORT_ROOMS)]
+            jobs.append(SceneJob((concept,), room, (file,), view_seed()))
 
     rows: list[QueryRow] = []
     contexts = _select(evaluation_contexts(), config.contexts_per_kind)
@@ -275,11 +287,11 @@ def plan_dataset(config: SyntheticConfig) -> DatasetPlan:
 
     training: list[TrainingPairPlan] = []
     if config.training_pairs:
-        training_designs = design_concepts(
-            training_rng, config.training_concepts, config.training_chimeras, taken
+        training_designs = design_training_concepts(
+            training_rng, config.training_concepts, config.training_chimeras, concepts, taken
         )
-        catalogue = training_contexts()
-        per_scene = 3
+        catalogue = (*training_contexts(), *SUPPORT_ROOMS)
+        per_scene = config.training_views
         scenes = -(-config.training_pairs // per_scene)
         written = 0
         for scene_index in range(scenes):
@@ -291,15 +303,18 @@ def plan_dataset(config: SyntheticConfig) -> DatasetPlan:
                 f"{TRAINING_DIR}/images/train__{scene_index:05d}__{i}.png" for i in range(count)
             )
             written += count
-            jobs.append(SceneJob(members, context, files, view_seed()))
+            jobs.append(SceneJob(members, context, files, view_seed(), config.training_image_size))
             for file in files:
+                text = draw_caption(context, members, caption_rng)
                 training.append(
                     TrainingPairPlan(
                         file=file,
-                        caption=_caption(context, members, caption_rng),
+                        caption=text,
                         concepts=tuple(m.name for m in members),
                         context=context.label,
                         kind=context.kind,
+                        scene=scene_index,
+                        flippable=flippable(context, text),
                     )
                 )
 
@@ -351,7 +366,7 @@ def _annotations(plan: DatasetPlan) -> tuple[dict[str, Any], dict[str, Any]]:
             "GTS": list(files),
             "ADDITIONAL GTS": [],
             "KIND": "support",
-            "ENV": "studio",
+            "ENV": "support",
         }
         for concept_id, files in enumerate(plan.support)
     ]
@@ -486,15 +501,17 @@ def generate_dataset(
     plan = plan_dataset(config)
     bar = tqdm(total=plan.image_count, desc="retrieval-data", unit="img", disable=not progress)
     try:
-        with SceneRenderer(config.image_size) as renderer:
+        largest = max(config.image_size, config.training_image_size)
+        with SceneRenderer(largest) as renderer:
             for job in plan.jobs:
                 targets = [root / file for file in job.files]
                 if all(path.is_file() for path in targets):
                     bar.update(len(targets))
                     continue
-                scene = build_scene(job.concepts, job.context, config.image_size)
+                size = job.image_size or config.image_size
+                scene = build_scene(job.concepts, job.context, size)
                 views = sample_views(scene, len(targets), np.random.default_rng(job.view_seed))
-                images = renderer.render(scene, views)
+                images = renderer.render(scene, views, size)
                 for path, image in zip(targets, images, strict=True):
                     if job.context is not None and job.context.rendition is not None:
                         image = rendition.apply(job.context.rendition, image)

@@ -36,10 +36,16 @@ class SceneRenderer:
         self._option = mujoco.MjvOption()
         self._perturb = mujoco.MjvPerturb()
         self._camera = mujoco.MjvCamera()
-        self._viewport = mujoco.MjrRect(0, 0, image_size, image_size)
 
-    def render(self, scene: Scene, views: Sequence[ViewSample]) -> list[np.ndarray]:
-        """One H×W×3 uint8 image (upright) per view of ``scene``."""
+    def render(
+        self, scene: Scene, views: Sequence[ViewSample], size: int | None = None
+    ) -> list[np.ndarray]:
+        """One ``size``² ×3 uint8 image (upright) per view of ``scene`` (``size`` at most the
+        renderer's ``image_size``, its default; the scene's MJCF must allow that size)."""
+        size = self.image_size if size is None else size
+        if not 16 <= size <= self.image_size:
+            raise ValueError(f"size must lie in [16, {self.image_size}], got {size}")
+        viewport = mujoco.MjrRect(0, 0, size, size)
         model = mujoco.MjModel.from_xml_string(scene.xml)
         data = mujoco.MjData(model)
         context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
@@ -50,7 +56,7 @@ class SceneRenderer:
             mj_scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
             key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_LIGHT, "key")
             images = []
-            pixels = np.empty((self.image_size, self.image_size, 3), dtype=np.uint8)
+            pixels = np.empty((size, size, 3), dtype=np.uint8)
             for view in views:
                 model.light_dir[key] = view.light_dir
                 model.light_diffuse[key] = np.asarray(scene.light) * view.light_diffuse
@@ -65,8 +71,8 @@ class SceneRenderer:
                     model, data, self._option, self._perturb, self._camera,
                     mujoco.mjtCatBit.mjCAT_ALL, mj_scene,
                 )  # fmt: skip
-                mujoco.mjr_render(self._viewport, mj_scene, context)
-                mujoco.mjr_readPixels(pixels, None, self._viewport, context)
+                mujoco.mjr_render(viewport, mj_scene, context)
+                mujoco.mjr_readPixels(pixels, None, viewport, context)
                 images.append(np.flipud(pixels).copy())
             return images
         finally:

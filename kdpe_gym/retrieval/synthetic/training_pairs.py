@@ -1,9 +1,9 @@
 """Read the image–caption pairs of the embedder-training set (``OUT/training_pairs``).
 
 The training set is rendered by :func:`~kdpe_gym.retrieval.synthetic.generate_dataset` beside
-the test dataset, from concepts and contexts disjoint from the test split's (other seed
-stream, other names, other context labels), so an embedder trained on it never sees a test
-concept. Each line of ``captions.jsonl`` is one pair.
+the test dataset, from concepts that resemble no test concept, in the test split's contexts
+(except the held-out ones) and training-only ones, so an embedder trained on it knows the
+contexts but never sees a test concept. Each line of ``captions.jsonl`` is one pair.
 """
 
 from __future__ import annotations
@@ -23,11 +23,15 @@ class ImageCaptionPair:
 
     Attributes:
         path: the image file (PNG, ``image_size``² RGB).
-        caption: the context's label with each ``*`` replaced by a description of its concept
-            ("a red toy robot with a blue antenna wearing a helmet").
+        caption: a wording of the context's label with each ``*`` replaced by a description of
+            its concept ("a red toy robot with a blue antenna wearing a helmet"); drawn per
+            image (``synthetic.captions``).
         concepts: names of the concepts in the image (training concepts only).
         context: the context's label with ``*``s ("* wearing a helmet").
         kind: the context's kind.
+        scene: the scene the image was rendered from: images of one scene are positives of
+            each other, whatever their captions.
+        flippable: whether a horizontal flip keeps the caption true.
     """
 
     path: Path
@@ -35,6 +39,8 @@ class ImageCaptionPair:
     concepts: tuple[str, ...]
     context: str
     kind: str
+    scene: int
+    flippable: bool
 
 
 def load_training_pairs(root: str | os.PathLike[str]) -> tuple[ImageCaptionPair, ...]:
@@ -64,9 +70,14 @@ def load_training_pairs(root: str | os.PathLike[str]) -> tuple[ImageCaptionPair,
                 concepts=tuple(record["concepts"]),
                 context=str(record["context"]),
                 kind=str(record["kind"]),
+                scene=int(record["scene"]),
+                flippable=bool(record["flippable"]),
             )
-        except (json.JSONDecodeError, KeyError, TypeError) as exc:
-            raise InputError(f"{captions} line {number}: malformed pair ({exc})") from exc
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+            raise InputError(
+                f"{captions} line {number}: malformed pair ({exc}); a dataset from an older "
+                "release lacks 'scene'/'flippable': regenerate it with `kdpe-gym retrieval-data`"
+            ) from exc
         if not pair.path.is_file():
             raise InputError(f"{captions} line {number}: image {pair.path} is missing")
         pairs.append(pair)
