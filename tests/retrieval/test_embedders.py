@@ -267,3 +267,70 @@ def test_train_embedder_command(tmp_path, monkeypatch, capsys):
     resumed = parser.parse_args([*argv, "--resume"])
     assert resumed.func(resumed) == 0
     assert load_embedder(out).embed_dim == get_preset("tiny").model.embed_dim
+
+
+def test_augmentations_are_seeded_keep_hues_and_flip_only_where_allowed():
+    from kdpe_gym.retrieval.embedders.training import augment, step_generator
+
+    preset = get_preset("cpu-base").with_overrides(jitter=0)
+    images = torch.zeros((6, 3, 16, 16))
+    images[:, 0, :, :8] = 0.9  # red left half
+    allowed = torch.tensor([True, True, True, False, False, False])
+    first = augment(images, preset, allowed, step_generator(0, 5))
+    again = augment(images, preset, allowed, step_generator(0, 5))
+    assert torch.equal(first, again)
+    assert not torch.equal(first, augment(images, preset, allowed, step_generator(0, 6)))
+    assert torch.all(first[:, 1:] == 0)  # no green or blue appears: the colour stays red
+    left = first[:, 0, :, :4].mean(dim=(1, 2))
+    right = first[:, 0, :, -4:].mean(dim=(1, 2))
+    assert torch.all(left[3:] > right[3:])  # never flipped where the caption forbids it
+    flips = [
+        bool(augment(images, preset, allowed, step_generator(0, s))[:3, 0, :, -4:].mean() > 0.3)
+        for s in range(20)
+    ]
+    assert any(flips)
+
+
+def test_pairs_of_one_group_are_positives():
+    from torch.nn import functional as F
+
+    from kdpe_gym.retrieval.embedders.training import contrastive_loss
+
+    generator = torch.Generator().manual_seed(0)
+    images = F.normalize(torch.randn(4, 8, generator=generator), dim=-1)
+    texts = F.normalize(torch.randn(4, 8, generator=generator), dim=-1)
+    captions = torch.tensor([0, 1, 2, 2])
+    groups = torch.tensor([5, 5, 6, 7])
+    scale = torch.tensor(np.log(10.0))
+    positives = torch.tensor(
+        [[1, 1, 0, 0], [1, 1, 0, 0], [0, 0, 1, 1], [0, 0, 1, 1]], dtype=torch.float32
+    )
+    targets = positives / positives.sum(dim=1, keepdim=True)
+    logits = 10.0 * images @ texts.T
+    expected = 0.5 * (F.cross_entropy(logits, targets) + F.cross_entropy(logits.T, targets))
+    got = contrastive_loss(images, texts, captions, scale, groups)
+    assert torch.allclose(got, expected)
+    assert not torch.allclose(contrastive_loss(images, texts, captions, scale), expected)
+
+
+def test_validation_scores_the_model_during_training_and_keeps_the_best(tmp_path):
+    from kdpe_gym.retrieval.embedders.training import BEST_DIR
+
+    calls = []
+
+    def validate(model):
+        assert not model.training
+        calls.append(1)
+        return {"mAP_text": 0.1 * len(calls), "score": [0.2, 0.5][len(calls) - 1]}
+
+    out = tmp_path / "validated"
+    preset = get_preset("tiny")
+    train_embedder(
+        coloured_pairs(), preset, out, progress=False, validate=validate, validate_every=3
+    )
+    training = checkpoints.read_description(out)["training"]
+    assert [p["step"] for p in training["validation"]] == [3, 6]
+    assert training["best_step"] == 6
+    best = checkpoints.read_description(out / BEST_DIR)
+    assert best["complete"] and best["training"]["steps_done"] == 6
+    assert load_embedder(out / BEST_DIR).embed_dim == preset.model.embed_dim

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 from PIL import Image
 
 from kdpe_gym.errors import InputError
@@ -263,3 +264,22 @@ def test_ensure_default_dataset_generates_once(
     stamp = (root / "kdpe_gym_synthetic.json").stat().st_mtime_ns
     assert cache.ensure_default_dataset(progress=False) == root
     assert (root / "kdpe_gym_synthetic.json").stat().st_mtime_ns == stamp  # not regenerated
+
+
+def test_validation_set_scores_an_embedder(tiny_root: Path) -> None:
+    from kdpe_gym.retrieval.embedders.model import CompactDualEncoder
+    from kdpe_gym.retrieval.embedders.presets import get_preset
+    from kdpe_gym.retrieval.embedders.validation import load_validation_set, validation_scores
+
+    config = get_preset("tiny").model
+    data = load_validation_set(tiny_root, config.image_size, shots=2, progress=False)
+    assert data.pool.shape[1:] == (3, config.image_size, config.image_size)
+    assert data.support.shape[:2] == (4, 2)
+    assert all("*" not in text for text in data.described + data.contexts)
+    model = CompactDualEncoder(config).eval()
+    with torch.no_grad():
+        scores = validation_scores(model, data)
+    assert set(scores) == {"mAP_text", "mAP_image", "mAP_context", "score"}
+    assert all(0.0 < value <= 1.0 for value in scores.values())
+    with pytest.raises(InputError, match="support images"):
+        load_validation_set(tiny_root, config.image_size, shots=3, progress=False)

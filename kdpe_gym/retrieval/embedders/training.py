@@ -121,8 +121,9 @@ def augment(
     """The caption-preserving augmentations of ``preset`` applied to a ``(B, 3, S, S)`` batch
     in [0, 1]: a crop of a random share in ``[crop_scale, 1]`` of the side, resized back; the
     translation of :func:`translate`; brightness and contrast factors in ``1 ± brightness`` and
-    ``1 ± contrast`` (no hue change); a horizontal flip, with probability 1/2, where
-    ``flippable``. Every draw comes from ``generator``, in a fixed order."""
+    ``1 ± contrast`` applied to intensities (each pixel's channel ratios kept); a horizontal
+    flip, with probability 1/2, where ``flippable``. Every draw comes from ``generator``, in a
+    fixed order."""
     count, _, size, _ = images.shape
     if preset.crop_scale < 1.0:
         shares = preset.crop_scale + (1.0 - preset.crop_scale) * torch.rand(
@@ -141,8 +142,12 @@ def augment(
         factors = 1.0 + (2.0 * torch.rand((count, 2), generator=generator) - 1.0) * torch.tensor(
             [preset.brightness, preset.contrast]
         )
-        mean = images.mean(dim=(1, 2, 3), keepdim=True)
-        images = (images - mean) * factors[:, 1, None, None, None] + mean
+        # Contrast acts on each pixel's intensity and rescales its colour vector with it, so
+        # the channels' ratios (the hue a caption names) stay as they were.
+        intensity = images.mean(dim=1, keepdim=True)
+        mean = intensity.mean(dim=(2, 3), keepdim=True)
+        target = ((intensity - mean) * factors[:, 1, None, None, None] + mean).clamp_min(0.0)
+        images = images * (target / intensity.clamp_min(1e-6))
         images = (images * factors[:, 0, None, None, None]).clamp(0.0, 1.0)
     if preset.flip:
         flips = (torch.rand(count, generator=generator) < 0.5) & flippable
