@@ -25,6 +25,7 @@ COMMANDS: dict[str, str] = {
     "train-embedder": "kdpe_gym.retrieval.embedders.commands",
     "retrieval-alpha-sweep": "kdpe_gym.retrieval.methods.commands",
     "retrieval-examples": "kdpe_gym.retrieval.methods.commands",
+    "train-mapping": "kdpe_gym.retrieval.methods.commands",
     "completion-data": "kdpe_gym.grasping.completion.commands",
     "train-completion": "kdpe_gym.grasping.completion.commands",
     "eval-completion": "kdpe_gym.grasping.completion.commands",

@@ -72,6 +72,7 @@ import numpy as np
 from gymnasium import spaces
 
 from kdpe_gym.errors import InputError
+from kdpe_gym.retrieval.ceilings import pool_annotations
 from kdpe_gym.retrieval.datasets import (
     ConConChiDataset,
     ImagePool,
@@ -79,7 +80,15 @@ from kdpe_gym.retrieval.datasets import (
     load_conconchi,
     load_image,
 )
-from kdpe_gym.retrieval.metrics import breakdowns, mean_metrics, query_metrics
+from kdpe_gym.retrieval.metrics import (
+    breakdowns,
+    mean_metrics,
+    paired_group_positions,
+    query_metrics,
+    recognition_f1,
+    top_retrieved,
+)
+from kdpe_gym.retrieval.synthetic.generator import read_manifest
 
 QUERY_CHARSET: str = string.ascii_letters + string.digits + " *'\",.-_:;!?()&/+#"
 """Characters of the ``query`` and ``kind`` Text spaces (plus those a dataset adds)."""
@@ -178,6 +187,7 @@ class PersonalizedRetrievalEnv(gym.Env[dict[str, Any], np.ndarray]):
         self._order: list[int] = []
         self._position = 0
         self._results: list[dict[str, float]] = []
+        self._retrieved: list[tuple[int, ...]] = []
         self._support_images = np.zeros(self.observation_space["support_images"].shape, np.uint8)
         self._support_files: tuple[tuple[str, ...], ...] = ()
         self._done = True
@@ -229,6 +239,7 @@ class PersonalizedRetrievalEnv(gym.Env[dict[str, Any], np.ndarray]):
             self._order = self._order[: int(max_queries)]
         self._position = 0
         self._results = []
+        self._retrieved = []
         self._done = False
         info = {
             "pool": self.pool,
@@ -265,6 +276,7 @@ class PersonalizedRetrievalEnv(gym.Env[dict[str, Any], np.ndarray]):
         query = self.current_query
         metrics = query_metrics(scores, query.ground_truth)
         self._results.append(metrics)
+        self._retrieved.append(top_retrieved(scores, len(query.ground_truth)))
         info: dict[str, Any] = {
             **metrics,
             "query_index": self._position,
@@ -326,7 +338,33 @@ class PersonalizedRetrievalEnv(gym.Env[dict[str, Any], np.ndarray]):
             {kind: round(float(values["mAP"]), 6) for kind, values in parts["kind"].items()},
             sort_keys=True,
         )
+        held_out = self._held_out_contexts()
+        for name, keep in (("seen", False), ("held_out", True)):
+            values = [
+                r["AP"]
+                for r, q in zip(self._results, answered, strict=True)
+                if held_out is not None and (q.text in held_out) == keep
+            ]
+            flat[f"mAP_{name}_context"] = float(np.mean(values)) if values else float("nan")
+        concepts_shown, contexts_shown = pool_annotations(self.dataset)
+        flat.update(
+            recognition_f1(
+                answered, self._retrieved, concepts_shown, contexts_shown, self.dataset.concepts
+            )
+        )
+        by_row = sorted(range(len(answered)), key=lambda i: answered[i].row)
+        ordered = [answered[i] for i in by_row]
+        flat["AP_per_query"] = json.dumps([round(self._results[i]["AP"], 6) for i in by_row])
+        flat["query_groups"] = json.dumps(paired_group_positions(ordered))
         return {**means, "queries": len(self._results), **flat, "breakdown": parts}
+
+    def _held_out_contexts(self) -> frozenset[str] | None:
+        """Labels of the contexts the dataset's pre-training set never shows (a synthetic
+        dataset's manifest names them), or ``None`` when the dataset declares none."""
+        manifest = read_manifest(self.dataset.root)
+        if manifest is None or "held_out_contexts" not in manifest:
+            return None
+        return frozenset(manifest["held_out_contexts"])
 
 
 def encode_text(text: str, charset: str, length: int) -> np.ndarray:

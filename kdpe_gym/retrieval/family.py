@@ -1,5 +1,6 @@
-"""The retrieval family declared to the benchmark: text, image, image-text and learned-token
-personalization methods on a ConCon-Chi-layout dataset, reported as Tables 7.2 / 7.3 / 7.7."""
+"""The retrieval family declared to the benchmark: text, image, image-text, the thesis' token
+methods (PALAVRA, Pic2Word, SEARLE) and the package's own learned token on a ConCon-Chi-layout
+dataset, reported as Tables 7.2 / 7.3 / 7.7."""
 
 from __future__ import annotations
 
@@ -54,7 +55,32 @@ FAMILY = FamilySpec(
             "Learned token",
             RETRIEVAL,
             f"{_METHODS}:build_token",
-            description="a pseudo-token per concept learned from its support images",
+            description="a pseudo-token per concept learned from its support images, the "
+            "episode's other concepts as negatives (the package's own variant)",
+        ),
+        MethodSpec(
+            "palavra",
+            "PALAVRA",
+            RETRIEVAL,
+            f"{_METHODS}:build_palavra",
+            description="a set network's token from the k images, refined on them against the "
+            "coarse class (needs `kdpe-gym train-mapping --style palavra`)",
+        ),
+        MethodSpec(
+            "pic2word",
+            "Pic2Word",
+            RETRIEVAL,
+            f"{_METHODS}:build_pic2word",
+            description="the mean over the k images of a trained image-to-token map (needs "
+            "`kdpe-gym train-mapping --style pic2word`)",
+        ),
+        MethodSpec(
+            "searle",
+            "SEARLE",
+            RETRIEVAL,
+            f"{_METHODS}:build_searle",
+            description="Pic2Word's map trained with a word-likeness regulariser (needs "
+            "`kdpe-gym train-mapping --style searle`)",
         ),
     ),
 )

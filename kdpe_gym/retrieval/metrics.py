@@ -161,3 +161,92 @@ def breakdowns(
         }
         for axis, members in groups.items()
     }
+
+
+def top_retrieved(scores: np.ndarray, count: int) -> tuple[int, ...]:
+    """The pool indices of the ``count`` best scores, best first (ties: lower index first)."""
+    order = np.argsort(-np.asarray(scores, dtype=np.float64), kind="stable")
+    return tuple(int(i) for i in order[:count])
+
+
+def recognition_f1(
+    queries: Sequence[Query],
+    retrieved: Sequence[Sequence[int]],
+    pool_concepts: Sequence[frozenset[int]],
+    pool_contexts: Sequence[frozenset[str]],
+    concepts: Sequence[Concept],
+) -> dict[str, float]:
+    """Concept and context recognition F1 of a ranking (the thesis' Table 7.3), in [0, 1].
+
+    For each single-concept query, the first N retrieved images (N = its ground-truth count,
+    ``retrieved[i]``) are classified: the query's concept (or context) is the label, each image's
+    concept (or context) the prediction; images showing several concepts are left out, and an
+    image that shows no concept of the table (a negative) predicts "none". F1 is accumulated per
+    concept (per context) over its queries — a prediction of concept c in another concept's
+    query is a false positive of c, every miss a false negative of the query's concept — and
+    averaged over all, chimeric and common concepts, and over contexts.
+
+    Returns ``F1_concepts``, ``F1_concepts_chimeric``, ``F1_concepts_common``, ``F1_contexts``
+    (NaN where a group is empty).
+    """
+    if len(queries) != len(retrieved):
+        raise ValueError(f"{len(retrieved)} rankings for {len(queries)} queries")
+    counts: dict[str, dict[Any, list[int]]] = {"concept": {}, "context": {}}
+
+    def add(axis: str, label: Any, predicted: Any) -> None:
+        table = counts[axis]
+        table.setdefault(label, [0, 0, 0])
+        if predicted == label:
+            table[label][0] += 1
+            return
+        table[label][2] += 1
+        if predicted is not None:
+            table.setdefault(predicted, [0, 0, 0])[1] += 1
+
+    for query, ranking in zip(queries, retrieved, strict=True):
+        if query.is_multi_concept or not query.concept_ids:
+            continue
+        for index in ranking:
+            shown = pool_concepts[index]
+            if len(shown) > 1:
+                continue
+            add("concept", query.concept_ids[0], next(iter(shown)) if shown else None)
+            context = pool_contexts[index]
+            add("context", query.context, next(iter(context)) if len(context) == 1 else None)
+
+    def f1(rows: dict[Any, list[int]], keep) -> float:
+        values = [
+            2 * tp / (2 * tp + fp + fn) for label, (tp, fp, fn) in rows.items() if keep(label)
+        ]
+        return float(np.mean(values)) if values else float("nan")
+
+    queried = {q.concept_ids[0] for q in queries if len(q.concept_ids) == 1}
+    concept_rows = {k: v for k, v in counts["concept"].items() if k in queried}
+    queried_contexts = {q.context for q in queries if len(q.concept_ids) == 1}
+    context_rows = {k: v for k, v in counts["context"].items() if k in queried_contexts}
+    return {
+        "F1_concepts": f1(concept_rows, lambda c: True),
+        "F1_concepts_chimeric": f1(concept_rows, lambda c: concepts[c].chimeric),
+        "F1_concepts_common": f1(concept_rows, lambda c: not concepts[c].chimeric),
+        "F1_contexts": f1(context_rows, lambda c: True),
+    }
+
+
+PAIRED_GROUPS: dict[str, tuple[str, ...]] = {
+    "all": (),
+    "context-heavy": ("recontextualization", "action", "interaction_object", "interaction_concept"),
+    "recontextualization": ("recontextualization",),
+    "action": ("action",),
+    "interaction": ("interaction_object", "interaction_concept"),
+}
+"""Query groups of the paired comparisons, fixed before any run: every query (``all``), the
+context-heavy kinds together and one by one (a query belongs to a group when one of its kinds
+is listed; ``()`` means every query)."""
+
+
+def paired_group_positions(queries: Sequence[Query]) -> dict[str, list[int]]:
+    """Per :data:`PAIRED_GROUPS` group, the positions in ``queries`` of its members."""
+    return {
+        name: [i for i, query in enumerate(queries) if not kinds or set(query.kinds) & set(kinds)]
+        for name, kinds in PAIRED_GROUPS.items()
+    }

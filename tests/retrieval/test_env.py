@@ -110,6 +110,12 @@ def test_oracle_scores_perfectly_and_reward_is_ap(root: Path) -> None:
         assert key in info
         assert isinstance(info[key], (int, float, str))
     assert set(json.loads(info["mAP_by_kind"])) == set(env.unwrapped.dataset.kinds)
+    # a perfect ranking recognises every concept and context of the single-concept queries
+    assert info["F1_concepts"] == 1.0 and info["F1_contexts"] == 1.0
+    assert json.loads(info["AP_per_query"]) == [1.0] * len(rewards)
+    groups = json.loads(info["query_groups"])
+    assert groups["all"] == list(range(len(rewards)))
+    assert set(groups) == {"all", "context-heavy", "recontextualization", "action", "interaction"}
     with pytest.raises(RuntimeError, match="reset"):
         env.step(_oracle(env))
 
@@ -192,10 +198,12 @@ def test_report_from_episode_records(root: Path, tmp_path: Path) -> None:
     records.append({"method": "broken", "repeat": 0, "episode": 0, "env_seed": 0, "env_id": ENV_ID,
                     "column": "synthetic k=2", "error": "RuntimeError: boom"})  # fmt: skip
     text = report_markdown(records)
-    assert "| oracle | 100.00 ± 0.00 | 100.00 ± 0.00 |" in text
-    assert "| broken | error (1/1)" in text
+    assert "| synthetic k=2 | 0 | oracle | 100.00 ± 0.00 | 100.00 ± 0.00 |" in text
+    assert "| synthetic k=2 | 0 | broken | error (1/1)" in text
     constant_map = 100 * records[2]["mAP"]
-    assert f"| constant | {constant_map:.2f} ± 0.00 |" in text
+    assert f"| synthetic k=2 | 0 | constant | {constant_map:.2f} ± 0.00 |" in text
+    for title in ("Table 7.2", "Table 7.7", "Table 7.3", "mAP breakdowns"):
+        assert title in text
     assert not math.isnan(constant_map)
     paths = report_plots(records, tmp_path)
     assert [p.name for p in paths] == ["retrieval_map.png"] and paths[0].stat().st_size > 0

@@ -40,6 +40,7 @@ from kdpe_gym.retrieval.methods.concept_tokens import (
 )
 from kdpe_gym.retrieval.methods.prompts import context_only, substitute
 from kdpe_gym.retrieval.metrics import query_metrics
+from tests.retrieval.test_embedders import tiny_open_clip  # noqa: F401  (fixture)
 
 ENV_ID = "kdpe_gym/PersonalizedRetrieval-v0"
 COLOURS = {"red": (220, 30, 30), "green": (30, 200, 40), "blue": (30, 40, 220)}
@@ -138,7 +139,26 @@ def embedder_spec(tmp_path_factory) -> str:
     preset = get_preset("tiny").with_overrides(steps=20, batch_size=12)
     out = tmp_path_factory.mktemp("embedder") / "tiny"
     train_embedder(CaptionedImages(images, captions), preset, out, progress=False)
+    _train_mappings(str(out), rng)
     return str(out)
+
+
+def _train_mappings(spec: str, rng: np.random.Generator) -> None:
+    """The three mapping networks, a few steps each, in the embedder's default folder."""
+    from kdpe_gym.retrieval.methods.mapping import MappingConfig, default_mapping_dir, train_mapping
+    from kdpe_gym.retrieval.methods.resources import shared_embedder
+
+    embedder = shared_embedder(spec)
+    names = list(COLOURS)
+    images = [_square(rng, [COLOURS[names[i % 3]]]) for i in range(24)]
+    embeddings = embedder.encode_images(images)
+    concepts = [i % 3 for i in range(24)]
+    for style in ("pic2word", "searle", "palavra"):
+        config = MappingConfig.for_style(style, steps=4, batch_size=3, hidden=16)
+        train_mapping(
+            embedder, embeddings, concepts, list(range(24)), config,
+            default_mapping_dir(spec, style), embedder_spec=spec, progress=False,
+        )  # fmt: skip
 
 
 def make_env(root: Path, shots: int = 2):
@@ -152,13 +172,18 @@ BUILDERS = (
     "build_image",
     "build_image_text",
     "build_token",
+    "build_pic2word",
+    "build_searle",
+    "build_palavra",
 )
 
 
 @pytest.mark.parametrize("builder", BUILDERS)
 def test_every_method_runs_a_full_episode_through_gym_make(tiny_dataset, embedder_spec, builder):
     context = AgentContext(
-        method=builder.removeprefix("build_"), artifact=embedder_spec, options={"token_steps": 5}
+        method=builder.removeprefix("build_"),
+        artifact=embedder_spec,
+        options={"token_steps": 5, "refine_steps": 3},
     )
     agent = getattr(methods, builder)(context)
     assert isinstance(agent, Agent)
@@ -468,3 +493,124 @@ def test_examples_refuse_an_out_that_is_no_image_file(
     line = refused([*argv, "--out", str(out)], capsys)
     assert "must be an image file ending in .png" in line
     assert not out.exists()
+
+
+def test_mapping_networks_are_seeded_and_tied_to_their_embedder(embedder_spec, tmp_path):
+    from safetensors.torch import load_file
+
+    from kdpe_gym.retrieval.methods.mapping import (
+        MappingConfig,
+        default_mapping_dir,
+        load_mapping,
+        train_mapping,
+    )
+    from kdpe_gym.retrieval.methods.resources import shared_embedder
+
+    embedder = shared_embedder(embedder_spec)
+    embeddings = F.normalize(
+        torch.randn(12, embedder.embed_dim, generator=torch.Generator().manual_seed(0)), dim=-1
+    )
+    config = MappingConfig.for_style("searle", steps=3, batch_size=4, hidden=8)
+    assert config.regularizer_weight == 0.5
+    state = torch.random.get_rng_state()
+    first = train_mapping(embedder, embeddings, [0] * 6 + [1] * 6, list(range(12)), config,
+                          tmp_path / "a", progress=False)  # fmt: skip
+    assert torch.equal(state, torch.random.get_rng_state())  # the global RNG is untouched
+    second = train_mapping(embedder, embeddings, [0] * 6 + [1] * 6, list(range(12)), config,
+                           tmp_path / "b", progress=False)  # fmt: skip
+    weights = [load_file(str(folder / "mapping.safetensors")) for folder in (first, second)]
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+    with pytest.raises(InputError, match="--overwrite"):
+        train_mapping(embedder, embeddings, [0] * 12, list(range(12)), config, first,
+                      progress=False)  # fmt: skip
+    mapping = load_mapping(first, embedder)
+    tokens = mapping.network(embeddings[:3])
+    scale = float(embedder.token_embedding_table()[embedder.vocabulary_ids()].norm(dim=1).mean())
+    assert torch.allclose(tokens.norm(dim=1), torch.full((3,), scale), rtol=1e-4)
+    with pytest.raises(InputError, match="train-mapping"):
+        load_mapping(tmp_path / "none", embedder)
+    with pytest.raises(InputError, match="unknown mapping style"):
+        MappingConfig(style="clip")
+    assert default_mapping_dir(embedder_spec, "palavra").parent.name == "mappings"
+
+
+def test_palavra_refinement_uses_only_the_concepts_own_images(embedder_spec):
+    from kdpe_gym.retrieval.methods.concept_tokens import DEFAULT_TEMPLATES
+    from kdpe_gym.retrieval.methods.mapping import RefineConfig, prompt_embeddings, refine_token
+    from kdpe_gym.retrieval.methods.resources import shared_embedder
+
+    embedder = shared_embedder(embedder_spec)
+    rng = np.random.default_rng(4)
+    support = embedder.encode_images([_square(rng, [COLOURS["red"]]) for _ in range(3)])
+    start = embedder.token_embedding_table()[embedder.vocabulary_ids()].mean(dim=0)
+    refined = refine_token(
+        embedder, start, support, "a square", DEFAULT_TEMPLATES, RefineConfig(steps=20)
+    )
+    again = refine_token(
+        embedder, start, support, "a square", DEFAULT_TEMPLATES, RefineConfig(steps=20)
+    )
+    assert torch.equal(refined, again)
+    before = (support @ prompt_embeddings(embedder, "a photo of *", start[None]).T).mean()
+    after = (support @ prompt_embeddings(embedder, "a photo of *", refined[None]).T).mean()
+    assert after > before
+    assert torch.equal(
+        refine_token(
+            embedder, start, support, "a square", DEFAULT_TEMPLATES, RefineConfig(steps=0)
+        ),
+        start,
+    )
+
+
+def test_train_mapping_command_reads_the_pretraining_pairs(tmp_path, capsys):
+    from kdpe_gym.cli import main
+    from kdpe_gym.retrieval.synthetic import SyntheticConfig, generate_dataset
+
+    config = SyntheticConfig(
+        seed=5, concepts=3, chimeras=1, images_per_query=1, support_images=2, image_size=32,
+        pairs_per_context=1, triples_per_context=1, negative_images=1, contexts_per_kind=1,
+        training_concepts=6, training_chimeras=1, training_pairs=24, training_image_size=32,
+    )  # fmt: skip
+    root = generate_dataset(tmp_path / "data", config, progress=False)
+    preset = get_preset("tiny").with_overrides(steps=2)
+    embedder = tmp_path / "emb"
+    from kdpe_gym.retrieval.embedders.pairs import load_caption_pairs
+
+    train_embedder(load_caption_pairs(root, preset.model.image_size, progress=False), preset,
+                   embedder, progress=False)  # fmt: skip
+    argv = ["train-mapping", "--embedder", str(embedder), "--data", str(root), "--style",
+            "pic2word", "--steps", "2", "--batch-size", "4", "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    assert "mapping complete" in capsys.readouterr().out
+    assert (embedder / "mappings" / "pic2word" / "mapping.json").is_file()
+    assert main(argv) == 2
+    assert "--overwrite" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "builder", ["build_pic2word", "build_searle", "build_palavra", "build_token"]
+)
+def test_token_methods_run_with_an_open_clip_embedder(
+    tiny_dataset,
+    tiny_open_clip,  # noqa: F811
+    tmp_path,
+    builder,
+):
+    from kdpe_gym.retrieval.methods.mapping import MappingConfig, train_mapping
+    from kdpe_gym.retrieval.methods.resources import shared_embedder
+
+    embedder = shared_embedder(tiny_open_clip)
+    rng = np.random.default_rng(7)
+    names = list(COLOURS)
+    embeddings = embedder.encode_images([_square(rng, [COLOURS[names[i % 3]]]) for i in range(12)])
+    style = builder.removeprefix("build_")
+    if style != "token":
+        config = MappingConfig.for_style(style, steps=2, batch_size=3, hidden=8)
+        train_mapping(embedder, embeddings, [i % 3 for i in range(12)], list(range(12)), config,
+                      tmp_path / style, embedder_spec=tiny_open_clip, progress=False)  # fmt: skip
+    options = {"mappings": str(tmp_path), "token_steps": 2, "refine_steps": 2}
+    agent = getattr(methods, builder)(AgentContext(style, tiny_open_clip, options=options))
+    final = run_episode(make_env(tiny_dataset), agent, seed=1)
+    assert final["queries"] == 4 and 0.0 <= final["mAP"] <= 1.0
+    if style != "token":
+        with pytest.raises(InputError, match="mappings=DIR"):
+            getattr(methods, builder)(AgentContext(style, tiny_open_clip, options={}))

@@ -168,3 +168,55 @@ def test_breakdowns_group_by_kind_arity_and_chimera() -> None:
     assert parts["kind"]["action"]["mAP"] == pytest.approx(0.25)
     with pytest.raises(ValueError, match="pair up"):
         breakdowns(rows[:2], queries, concepts)
+
+
+def _query(row: int, text: str, concept_ids: tuple[int, ...], kinds: tuple[str, ...]) -> Query:
+    return Query(row, text, concept_ids, kinds, "studio", (), (), (0,))
+
+
+def test_recognition_f1_counts_concepts_and_contexts_per_class() -> None:
+    from kdpe_gym.retrieval.metrics import recognition_f1
+
+    concepts = [
+        Concept(0, "A", "a toy", "a red toy", "a red toy robot", False),
+        Concept(1, "B", "a toy", "a blue toy", "a blue toy bird", True),
+    ]
+    queries = [
+        _query(0, "* in a kitchen", (0,), ("recontextualization",)),
+        _query(1, "* on a beach", (1,), ("recontextualization",)),
+        _query(2, "* next to *", (0, 1), ("interaction_concept",)),  # left out: two concepts
+    ]
+    pool_concepts = [frozenset({0}), frozenset({1}), frozenset({0, 1}), frozenset()]
+    pool_contexts = [
+        frozenset({"* in a kitchen"}),
+        frozenset({"* on a beach"}),
+        frozenset({"* next to *"}),
+        frozenset(),
+    ]
+    # query 0 retrieves A (right), B (wrong concept, wrong context); query 1 retrieves a
+    # negative (no concept) and the two-concept image (left out).
+    retrieved = [(0, 1), (3, 2), (2,)]
+    f1 = recognition_f1(queries, retrieved, pool_concepts, pool_contexts, concepts)
+    # concept 0: tp 1, fp 0, fn 1 -> 2/3; concept 1: tp 0, fp 1, fn 1 -> 0
+    assert f1["F1_concepts"] == pytest.approx((2 / 3 + 0.0) / 2)
+    assert f1["F1_concepts_common"] == pytest.approx(2 / 3)
+    assert f1["F1_concepts_chimeric"] == 0.0
+    assert f1["F1_contexts"] == pytest.approx((2 / 3 + 0.0) / 2)
+    with pytest.raises(ValueError, match="rankings"):
+        recognition_f1(queries, retrieved[:2], pool_concepts, pool_contexts, concepts)
+
+
+def test_paired_groups_are_fixed_kind_sets() -> None:
+    from kdpe_gym.retrieval.metrics import PAIRED_GROUPS, paired_group_positions
+
+    queries = [
+        _query(0, "* in a kitchen", (0,), ("recontextualization",)),
+        _query(1, "* upside down", (0,), ("action",)),
+        _query(2, "* next to a mug", (0,), ("interaction_object",)),
+        _query(3, "a sketch of *", (0,), ("rendition",)),
+    ]
+    groups = paired_group_positions(queries)
+    assert list(groups) == list(PAIRED_GROUPS)
+    assert groups["all"] == [0, 1, 2, 3]
+    assert groups["context-heavy"] == [0, 1, 2]
+    assert groups["interaction"] == [2] and groups["action"] == [1]

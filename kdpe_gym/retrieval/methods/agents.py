@@ -17,7 +17,14 @@ support embeddings and ``norm`` L2 normalisation:
 - :class:`ImageTextMethod` (``image-text``): ``norm((1 − α)·image + α·text(context))``, the
   context being the query without its ``*``s (α = 0.5; the α sweep varies it, thesis ch. 7).
 - :class:`ConceptTokenMethod` (``token``): the query with each ``*`` replaced by the concept's
-  learned token (:mod:`kdpe_gym.retrieval.methods.concept_tokens`).
+  learned token (:mod:`kdpe_gym.retrieval.methods.concept_tokens`). Its tokens are learned
+  jointly for the episode's concepts, each one's support images the others' negatives: this is
+  the package's own variant, not one of the thesis' methods.
+- :class:`MappedTokenMethod` (``pic2word``, ``searle``, ``palavra``): the query with each ``*``
+  replaced by a token a mapping network trained once on the pre-training images makes from the
+  concept's k support images alone (:mod:`kdpe_gym.retrieval.methods.mapping`): the mean of
+  the per-image tokens (Pic2Word, SEARLE) or the set network's token refined on the concept's
+  own images against its coarse class (PALAVRA).
 """
 
 from __future__ import annotations
@@ -36,10 +43,12 @@ from kdpe_gym.errors import InputError
 from kdpe_gym.retrieval.embedders.protocol import Embedder
 from kdpe_gym.retrieval.env import decode_text
 from kdpe_gym.retrieval.methods.concept_tokens import (
+    DEFAULT_TEMPLATES,
     TokenConfig,
     encode_with_tokens,
     learn_concept_tokens,
 )
+from kdpe_gym.retrieval.methods.mapping import RefineConfig, TrainedMapping, refine_token
 from kdpe_gym.retrieval.methods.prompts import check_placeholders, context_only, substitute
 from kdpe_gym.retrieval.methods.resources import embed_images_in_chunks, pool_embeddings
 
@@ -242,6 +251,59 @@ class ConceptTokenMethod(RetrievalMethod):
         self.tokens = learned.vectors
         self._stats["token_loss_start"] = round(learned.losses[0], 5)
         self._stats["token_loss_end"] = round(learned.losses[-1], 5)
+
+    def query_embedding(self, text: str, concept_ids: tuple[int, ...]) -> torch.Tensor:
+        assert self.tokens is not None
+        return encode_with_tokens(self.embedder, text, concept_ids, self.tokens)
+
+
+class MappedTokenMethod(RetrievalMethod):
+    """A token per concept from a trained mapping network and the concept's k images only."""
+
+    def __init__(
+        self,
+        embedder: Embedder,
+        mapping: TrainedMapping,
+        refine: RefineConfig | None = None,
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(embedder, **kwargs)
+        self.mapping = mapping
+        self.name = mapping.config.style
+        self.refine = refine or RefineConfig()
+        self.tokens: torch.Tensor | None = None
+
+    def prepare(self) -> None:
+        assert self.support_embeddings is not None
+        network = self.mapping.network
+        with torch.no_grad():
+            if self.name == "palavra":
+                starts = network(self.support_embeddings.float())
+            else:
+                count, shots, dim = self.support_embeddings.shape
+                per_image = network(self.support_embeddings.reshape(count * shots, dim).float())
+                starts = per_image.reshape(count, shots, -1).mean(dim=1)
+        if self.name != "palavra" or self.refine.steps == 0:
+            self.tokens = starts
+            return
+        tokens = []
+        for concept, start in enumerate(starts):
+            coarse = (
+                self.concepts[concept].description("coarse")
+                if concept < len(self.concepts)
+                else "an object"
+            )
+            tokens.append(
+                refine_token(
+                    self.embedder,
+                    start,
+                    self.support_embeddings[concept],
+                    coarse,
+                    DEFAULT_TEMPLATES,
+                    self.refine,
+                )
+            )
+        self.tokens = torch.stack(tokens)
 
     def query_embedding(self, text: str, concept_ids: tuple[int, ...]) -> torch.Tensor:
         assert self.tokens is not None

@@ -4,13 +4,16 @@ Each takes an :class:`~kdpe_gym.contracts.agent.AgentContext` whose ``artifact``
 spec (a ``kdpe-gym train-embedder`` checkpoint folder or ``open_clip:MODEL:PATH``; when the
 artifact is empty, ``options["embedder"]``) and reads from ``options``: ``device`` (default
 ``"cpu"``), ``alpha`` (``image-text``, default 0.5), ``token_steps`` / ``token_lr`` /
-``token_manifold_weight`` (``token``) and ``progress``. The
+``token_manifold_weight`` (``token``), ``mappings`` (``pic2word`` / ``searle`` / ``palavra``:
+a folder holding one mapping folder per style; default ``EMBEDDER/mappings``),
+``refine_steps`` (``palavra``) and ``progress``. The
 number of shots is the env's (``gym.make(..., shots=k)``); a method uses whatever support the
 observation carries.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from kdpe_gym.contracts.agent import AgentContext
@@ -18,10 +21,16 @@ from kdpe_gym.errors import InputError
 from kdpe_gym.retrieval.methods.agents import (
     ConceptTokenMethod,
     ImageTextMethod,
+    MappedTokenMethod,
     MeanImageMethod,
     TextDescriptionMethod,
 )
 from kdpe_gym.retrieval.methods.concept_tokens import TokenConfig
+from kdpe_gym.retrieval.methods.mapping import (
+    RefineConfig,
+    default_mapping_dir,
+    load_mapping,
+)
 from kdpe_gym.retrieval.methods.resources import shared_embedder
 
 
@@ -83,3 +92,34 @@ def build_token(context: AgentContext) -> ConceptTokenMethod:
         manifold_weight=float(option("token_manifold_weight", defaults.manifold_weight)),
     )
     return ConceptTokenMethod(config=config, **_common(context))
+
+
+def _mapped(context: AgentContext, style: str) -> MappedTokenMethod:
+    common = _common(context)
+    spec = common["embedder_key"]
+    root = context.options.get("mappings")
+    folder = Path(root) / style if root else default_mapping_dir(spec, style)
+    if not root and spec.startswith("open_clip:"):
+        raise InputError(
+            f"method {style!r} with an open_clip embedder needs --option mappings=DIR (the "
+            f"folder holding {style}/ from `kdpe-gym train-mapping`)"
+        )
+    mapping = load_mapping(folder, common["embedder"])
+    steps = context.options.get("refine_steps")
+    refine = RefineConfig() if steps is None else RefineConfig(steps=int(steps))
+    return MappedTokenMethod(mapping=mapping, refine=refine, **common)
+
+
+def build_pic2word(context: AgentContext) -> MappedTokenMethod:
+    """``pic2word``: the mean over the k shots of a trained image-to-token map."""
+    return _mapped(context, "pic2word")
+
+
+def build_searle(context: AgentContext) -> MappedTokenMethod:
+    """``searle``: Pic2Word's map trained with SEARLE's word-likeness regulariser."""
+    return _mapped(context, "searle")
+
+
+def build_palavra(context: AgentContext) -> MappedTokenMethod:
+    """``palavra``: a set network's token, refined on the concept's own k images."""
+    return _mapped(context, "palavra")

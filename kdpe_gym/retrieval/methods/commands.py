@@ -1,5 +1,6 @@
 """``kdpe-gym retrieval-alpha-sweep`` (the concept/context bias probe) and ``kdpe-gym
-retrieval-examples`` (pictures of a method's top-ranked images), both through ``gym.make``.
+retrieval-examples`` (pictures of a method's top-ranked images), both through ``gym.make``, and
+``kdpe-gym train-mapping`` (the mapping network of PALAVRA, Pic2Word or SEARLE).
 
 Errors the user can fix (:class:`~kdpe_gym.errors.InputError`) are printed by the CLI as one
 line with exit status 2.
@@ -91,8 +92,63 @@ def _examples(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train_mapping(args: argparse.Namespace) -> int:
+    os.environ.setdefault("HF_HUB_OFFLINE", "1")
+    import torch
+
+    from kdpe_gym.errors import InputError
+    from kdpe_gym.retrieval.methods.mapping import (
+        MappingConfig,
+        default_mapping_dir,
+        pretraining_embeddings,
+        train_mapping,
+    )
+    from kdpe_gym.retrieval.methods.resources import shared_embedder
+
+    if args.threads is not None:
+        torch.set_num_threads(args.threads)
+    if args.out is None and args.embedder.startswith("open_clip:"):
+        raise InputError("an open_clip embedder has no checkpoint folder: pass --out DIR")
+    changes = {
+        key: value
+        for key, value in (
+            ("steps", args.steps),
+            ("batch_size", args.batch_size),
+            ("seed", args.seed),
+        )
+        if value is not None
+    }
+    config = MappingConfig.for_style(args.style, **changes)
+    out = Path(args.out) if args.out else default_mapping_dir(args.embedder, args.style)
+    if (out / "mapping.json").exists() and not args.overwrite:
+        raise InputError(f"{out} already holds a mapping; pass --overwrite to replace it")
+    embedder = shared_embedder(args.embedder, args.device)
+    embeddings, concepts, groups = pretraining_embeddings(
+        embedder, Path(args.data), progress=not args.quiet
+    )
+    train_mapping(
+        embedder,
+        embeddings,
+        concepts,
+        groups,
+        config,
+        out,
+        embedder_spec=args.embedder,
+        overwrite=args.overwrite,
+        progress=not args.quiet,
+    )
+    description = json.loads((out / "mapping.json").read_text())
+    print(
+        f"mapping complete: {out} ({args.style}, {config.steps} steps on "
+        f"{description['images']} images of {description['concepts']} concepts, loss "
+        f"{description['loss_first']:.3f} -> {description['loss_last']:.3f}, "
+        f"{description['wall_s']:.0f} s)"
+    )
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add ``retrieval-alpha-sweep`` and ``retrieval-examples`` to ``kdpe-gym``."""
+    """Add ``retrieval-alpha-sweep``, ``retrieval-examples`` and ``train-mapping``."""
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument(
         "--embedder",
@@ -134,3 +190,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     examples.add_argument("--top", type=int, default=5, help="top-ranked images shown")
     examples.add_argument("--out", required=True, help="PNG file to write")
     examples.set_defaults(func=_examples)
+
+    mapping = subparsers.add_parser(
+        "train-mapping",
+        help="train the mapping network of PALAVRA, Pic2Word or SEARLE on pre-training images",
+        description=(
+            "Embed the single-concept pre-training images of DATA/training_pairs with the frozen "
+            "embedder and train the style's image-to-token (or set-to-token) network; it is "
+            "written to EMBEDDER/mappings/STYLE, where the methods look for it."
+        ),
+    )
+    mapping.add_argument("--embedder", required=True, help="checkpoint folder or open_clip spec")
+    mapping.add_argument("--data", required=True, help="synthetic dataset with training_pairs/")
+    mapping.add_argument("--style", required=True, choices=["palavra", "pic2word", "searle"])
+    mapping.add_argument("--out", help="mapping folder (default: EMBEDDER/mappings/STYLE)")
+    mapping.add_argument("--steps", type=int, help="optimizer steps (default 1000)")
+    mapping.add_argument("--batch-size", type=int, help="images or sets per step (default 128)")
+    mapping.add_argument("--seed", type=int, help="seed of the weights and batches (default 0)")
+    mapping.add_argument("--threads", type=int, help="torch threads")
+    mapping.add_argument("--device", default="cpu")
+    mapping.add_argument("--overwrite", action="store_true", help="replace an existing mapping")
+    mapping.add_argument("--quiet", action="store_true", help="no progress bars")
+    mapping.set_defaults(func=_train_mapping)

@@ -45,6 +45,7 @@ from kdpe_gym.retrieval.synthetic.concepts import (
     lookalike,
 )
 from kdpe_gym.retrieval.synthetic.contexts import (
+    HELD_OUT_CONTEXTS,
     SUPPORT_ROOMS,
     Context,
     evaluation_contexts,
@@ -540,6 +541,11 @@ def generate_dataset(
             "complete": True,
             "statistics": statistics.as_dict(),
             "training_pairs": len(plan.training),
+            "held_out_contexts": sorted(
+                c.label for c in evaluation_contexts() if c.key in HELD_OUT_CONTEXTS
+            )
+            if plan.training
+            else [],
         },
     )
     return root
