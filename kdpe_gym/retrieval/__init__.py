@@ -58,9 +58,9 @@ The env (``kdpe_gym.retrieval.env.PersonalizedRetrievalEnv``, id
 Synthetic data (``kdpe_gym.retrieval.synthetic``)
   ``generate_dataset(out, SyntheticConfig(...), resume=..., overwrite=..., progress=...)``
   writes a dataset in the layout above (``kdpe-gym retrieval-data --out DIR``), and, unless
-  ``training_pairs=0``, a seed-disjoint training set ``DIR/training_pairs/`` (other concepts,
-  other contexts). ``load_training_pairs(DIR) -> tuple[ImageCaptionPair]`` reads it:
-  ``ImageCaptionPair(path, caption, concepts, context, kind)`` (``concepts``: names);
+  ``training_pairs=0``, a pre-training set ``DIR/training_pairs/`` (concepts unlike the test
+  ones, in the test contexts but eight held out). ``load_training_pairs(DIR)`` reads it:
+  ``ImageCaptionPair(path, caption, concepts, context, kind, scene, flippable)``;
   ``default_dataset_root()`` (``$KDPE_GYM_RETRIEVAL_ROOT`` or
   ``~/.cache/kdpe_gym/retrieval/synthetic-v0``) and ``ensure_default_dataset()`` (generate it
   there when absent) locate the default one.

@@ -41,6 +41,8 @@ def _retrieval_data(args: argparse.Namespace) -> int:
             training_concepts=args.training_concepts,
             training_chimeras=args.training_chimeras,
             training_pairs=args.training_pairs,
+            training_views=args.training_views,
+            training_image_size=args.training_image_size,
         )
         started = time.perf_counter()
         root = generate_dataset(
@@ -63,8 +65,9 @@ def register(subparsers: Any) -> None:
         "retrieval-data",
         help="render the synthetic personalized-retrieval dataset (ConCon-Chi layout)",
         description="Render, with MuJoCo offscreen, a concept-context dataset in ConCon-Chi's "
-        "layout (data/annotations/{train,test}.json, data/images) plus a seed-disjoint set of "
-        "image-caption pairs for training embedders (training_pairs/). Same seed, same bytes; "
+        "layout (data/annotations/{train,test}.json, data/images) plus a pre-training set of "
+        "image-caption pairs of other concepts in the known contexts (training_pairs/). Same "
+        "seed, same bytes; "
         "an interrupted run continues with --resume.",
     )
     p.add_argument(
@@ -100,6 +103,13 @@ def register(subparsers: Any) -> None:
         default=defaults.training_pairs,
         help="image-caption pairs of the training set (0: none)",
     )
+    p.add_argument(
+        "--training-views",
+        type=int,
+        default=defaults.training_views,
+        help="images per training scene (positives of each other)",
+    )
+    p.add_argument("--training-image-size", type=int, default=defaults.training_image_size)
     group = p.add_mutually_exclusive_group()
     group.add_argument("--resume", action="store_true", help="continue an interrupted run")
     group.add_argument("--overwrite", action="store_true", help="replace an existing dataset")

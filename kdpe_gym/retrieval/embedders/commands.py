@@ -87,8 +87,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="train the compact CLIP-style embedder on a synthetic dataset's training pairs",
         description=(
             "Contrastively train the compact dual encoder (CNN image tower, BPE text "
-            "transformer) on DATA/training_pairs (seed-disjoint from the test concepts and "
-            "contexts) and write a checkpoint folder usable as --embedder / method artifact."
+            "transformer) on DATA/training_pairs (pre-training concepts unlike the test ones, "
+            "in the known contexts) and write a checkpoint folder usable as --embedder / "
+            "method artifact."
         ),
     )
     parser.add_argument(

@@ -1,7 +1,7 @@
 """A synthetic concept–context dataset in ConCon-Chi's layout, rendered with MuJoCo.
 
 ``generate_dataset(out, SyntheticConfig(...))`` (CLI: ``kdpe-gym retrieval-data``) writes the
-test dataset (``out/data``) and a seed-disjoint training set of image–caption pairs
+test dataset (``out/data``) and a pre-training set of image–caption pairs
 (``out/training_pairs``, read with :func:`load_training_pairs`). Modules: ``shapes`` (geoms,
 meshes, part recipes), ``concepts`` (categories, chimeras, descriptions), ``contexts`` (the
 62 test and the training contexts), ``scene`` (placement, MJCF, cameras), ``renderer``

@@ -3,11 +3,11 @@
 The generation is a plan followed by rendering. :func:`plan_dataset` decides everything from
 the seed: the test concepts (with chimeras), which contexts apply to which concepts, the
 concept pairs and triples of multi-concept contexts, the hard negatives (look-alike concepts
-outside the concept table), the seed-disjoint training concepts and contexts, every file name
-and the view seed of every scene. :func:`generate_dataset` renders the scenes of the plan with
-one OpenGL context, writes each image atomically (temporary file, then ``os.replace``) and the
-annotations last, so an interrupted run resumes by skipping finished scenes and ends with the
-same bytes as an uninterrupted one.
+outside the concept table), the pre-training concepts (unlike the test ones) and contexts,
+every file name and the view seed of every scene. :func:`generate_dataset` renders the scenes
+of the plan with one OpenGL context, writes each image atomically (temporary file, then
+``os.replace``) and the annotations last, so an interrupted run resumes by skipping finished
+scenes and ends with the same bytes as an uninterrupted one.
 
 Output::
 

@@ -540,7 +540,7 @@ def scene_xml(bodies: Sequence[Placed], room: Room, image_size: int) -> str:
 def build_scene(
     concepts: Sequence[ConceptDesign], context: Context | None, image_size: int
 ) -> Scene:
-    """The scene of ``concepts`` in ``context`` (``None``: the studio, as support images)."""
+    """The scene of ``concepts`` in ``context`` (``None``: alone in the studio)."""
     if context is None:
         bodies = [Placed(concepts[0].geoms())]
         room, view = STUDIO, None
