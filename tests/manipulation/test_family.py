@@ -75,4 +75,4 @@ def test_any_declaration_can_be_imported_first(first: str) -> None:
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.strip() == "['grasping', 'manipulation', 'retrieval'] 17"
+    assert done.stdout.strip() == "['grasping', 'manipulation', 'retrieval'] 20"
