@@ -69,6 +69,7 @@ nav:
       - experiments/2026-12-18-completion-overfit.md
       - experiments/2026-12-22-completion-overfit-ablations.md
       - experiments/2026-12-22-completion-equal-compute.md
+      - experiments/2026-12-22-retrieval-pretraining.md
       - experiments/2026-12-22-colour-shift-reproducibility.md
   - API reference:
       - api/index.md
