@@ -149,6 +149,10 @@ class PersonalizedRetrievalEnv(gym.Env[dict[str, Any], np.ndarray]):
         self.query_order = query_order
         self.support_draw = support_draw
         self.pool = ImagePool(self.dataset)
+        # What each pool image shows, and the contexts pre-training never showed: fixed per
+        # dataset, read once for every episode's recognition F1 and seen/held-out split.
+        self._pool_concepts, self._pool_contexts = pool_annotations(self.dataset)
+        self._held_out = self._held_out_contexts()
         self.pool_files: tuple[str, ...] = self.dataset.pool_files
         permutation_rng = np.random.default_rng(seed)
         self._support_permutations = tuple(
@@ -338,7 +342,7 @@ class PersonalizedRetrievalEnv(gym.Env[dict[str, Any], np.ndarray]):
             {kind: round(float(values["mAP"]), 6) for kind, values in parts["kind"].items()},
             sort_keys=True,
         )
-        held_out = self._held_out_contexts()
+        held_out = self._held_out
         for name, keep in (("seen", False), ("held_out", True)):
             values = [
                 r["AP"]
@@ -346,10 +350,13 @@ class PersonalizedRetrievalEnv(gym.Env[dict[str, Any], np.ndarray]):
                 if held_out is not None and (q.text in held_out) == keep
             ]
             flat[f"mAP_{name}_context"] = float(np.mean(values)) if values else float("nan")
-        concepts_shown, contexts_shown = pool_annotations(self.dataset)
         flat.update(
             recognition_f1(
-                answered, self._retrieved, concepts_shown, contexts_shown, self.dataset.concepts
+                answered,
+                self._retrieved,
+                self._pool_concepts,
+                self._pool_contexts,
+                self.dataset.concepts,
             )
         )
         by_row = sorted(range(len(answered)), key=lambda i: answered[i].row)
