@@ -40,7 +40,7 @@ validation:
   unrecognized_links: warn
   anchors: warn
 not_in_nav: |
-  results/retrieval_bench/*.md
+  results/*/*.md
 nav:
   - Home: index.md
   - Getting started: getting-started.md
