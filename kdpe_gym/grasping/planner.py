@@ -44,6 +44,14 @@ on a point cloud with a hand model and labels them antipodal; it has no maintain
    ``1 − min(1, d / 5 cm)`` with ``d`` the distance from the grasp centre to the cloud's
    centroid, depth the fingertips' depth as a fraction of the finger length, clearance
    ``min(1, (aperture − extent) / 20 mm)`` for the closing region's extent (room for error).
+9. **Ranking**: candidates whose fingertips reach at least
+   :attr:`PlannerConfig.min_depth` (half the finger, past the initial bite) come first, by
+   score; shallower ones follow, by score, so an object too low for a deeper bite still gets a
+   plan. A shallow bite holds the object with the fingertips only, and on a partial view its
+   fingers pass closest to the side the camera does not see: without this rule the partial
+   view's first choice on an upright box is a tilted pinch of the near top edge (depth 0.15)
+   whose far finger runs into the box's unseen face. GPD ranks with a learned classifier
+   instead; this package has no trained one, and the rule is its stated replacement.
 
 Hand: :attr:`PlannerConfig.hand`, a :class:`~kdpe_gym.grasping.gripper.Hand` — its
 boxes (``hand.geometry``) and how far its pads advance while closing (``hand.kinematics``).
@@ -102,6 +110,9 @@ class PlannerConfig:
         min_points: fewer finite input points → no candidates.
         max_candidates: at most this many candidates are returned (best first).
         w_antipodal, w_centre, w_gravity, w_depth, w_clearance: score weights.
+        min_depth: candidates whose ``depth`` (the fingertips' depth past the initial bite, as
+            a fraction of the rest of the finger) is at least this rank before all shallower
+            ones; 0 ranks by score alone.
         hand: the hand planned for (its geometry and pad kinematics; the 2F-85 by default).
     """
 
@@ -126,6 +137,7 @@ class PlannerConfig:
     w_gravity: float = 0.5
     w_depth: float = 0.25
     w_clearance: float = 0.5
+    min_depth: float = 0.5
     hand: Hand = field(default_factory=lambda: ROBOTIQ_85)
 
 
@@ -430,6 +442,15 @@ def _tips(
     return tip_out, has_points
 
 
+def rank_tier(depth: float, config: PlannerConfig | None = None) -> int:
+    """0 for a candidate of ``depth`` deep enough to rank first (``config.min_depth``), else 1.
+
+    Re-rankings of the planner's candidates (the confidence-guided completion agent) sort by
+    this tier before their own score, as the planner does."""
+    cfg = config or PlannerConfig()
+    return 0 if depth >= cfg.min_depth - 1e-9 else 1
+
+
 def plan_grasps(
     points: np.ndarray,
     *,
@@ -450,8 +471,9 @@ def plan_grasps(
         seed: seed of the sample selection.
 
     Returns:
-        At most ``config.max_candidates`` candidates sorted by decreasing score; empty when the
-        cloud has too few points or nothing fits.
+        At most ``config.max_candidates`` candidates, best first (the deep enough ones by
+        score, then the rest by score: see the module docstring); empty when the cloud has too
+        few points or nothing fits.
     """
     cfg = config or PlannerConfig()
     hand = cfg.hand.geometry
@@ -509,7 +531,7 @@ def plan_grasps(
             )  # fmt: skip
             if cand is not None:
                 found.append(cand)
-    found.sort(key=lambda c: -c[0])
+    found.sort(key=lambda c: (rank_tier(c[7], cfg), -c[0]))
     out = []
     for item in found[: cfg.max_candidates]:
         out.append(_to_candidate(item, points, cloud, cfg))

@@ -33,11 +33,12 @@ def test_agents_have_the_agent_shape() -> None:
         OracleGrasp(None)
 
 
-def test_oracle_and_partial_top_down_grasps_hold_an_upright_box_on_any_cpu(box_set) -> None:  # noqa: F811
-    """The oracle grasps the box; every top-down grasp the partial view plans holds it too (the
-    planner's hand model matches the MJCF: the 2F-85's knuckles once touched the top face); the
-    partial view's first choice, a tilted pinch of the near top edge, collides, and only with
-    geometry the camera cannot see. ``test_cpu_portability`` re-runs this under other kernels."""
+def test_oracle_and_partial_view_grasp_an_upright_box_on_any_cpu(box_set) -> None:  # noqa: F811
+    """Both agents grasp the box. The partial view's first choice is a deep top-down grasp, and
+    every deep top-down grasp in its top ten holds the box. The best-scoring shallow candidate,
+    a tilted pinch of the near top edge that the depth rule ranks after them, collides, and only
+    with geometry the camera cannot see: the reason for the rule. ``test_cpu_portability``
+    re-runs this under other kernels."""
     env = gym.make(ENV_ID, objects=box_set)
     outcomes = {}
     for agent in (OracleGrasp(env, PlannerConfig(**FAST)), PartialViewGrasp(PlannerConfig(**FAST))):
@@ -50,24 +51,37 @@ def test_oracle_and_partial_top_down_grasps_hold_an_upright_box_on_any_cpu(box_s
         outcomes[type(agent).__name__] = final["outcome"]
         stats = agent.episode_stats()
         assert stats["planned"] == 1 and stats["candidates"] > 0 and stats["plan_time"] > 0
-    assert outcomes["OracleGrasp"] == "success", outcomes
+    assert outcomes == {"OracleGrasp": "success", "PartialViewGrasp": "success"}, outcomes
     partial = agent.candidates
-    top_down = [c for c in partial[:10] if np.allclose(c.approach, [0, 0, -1], atol=1e-6)]
+    min_depth = agent.config.min_depth
+    assert partial[0].depth >= min_depth
+    assert np.allclose(partial[0].approach, [0, 0, -1], atol=1e-6)
+    top_down = [
+        c
+        for c in partial[:10]
+        if np.allclose(c.approach, [0, 0, -1], atol=1e-6) and c.depth >= min_depth
+    ]
     assert len(top_down) >= 5
     for candidate in top_down:
         env.reset(seed=0, options={"model_index": 0, "view_index": 0})
         *_, final = env.step(candidate.action())
         assert final["outcome"] == "success", (candidate, final["outcome"])
-    # The first choice passes a finger through the box's +x face, which the camera (at x = 0)
-    # sees edge-on: no observed point lies in that finger's lane, ground-truth points do.
-    assert outcomes["PartialViewGrasp"] == "collision", outcomes
-    best = partial[0]
-    assert best.approach[2] < -0.5 and not np.allclose(best.approach, [0, 0, -1], atol=0.1)
+    # The pinch passes a finger through the box's +x face, which the camera (at x = 0) sees
+    # edge-on: no observed point lies in that finger's lane, ground-truth points do.
+    by_score = PartialViewGrasp(PlannerConfig(**FAST, min_depth=0.0))
+    by_score.reset(seed=0, info=info)
+    by_score.predict(obs)
+    pinch = by_score.candidates[0]
+    assert pinch.score > partial[0].score and pinch.depth < min_depth
+    assert pinch.approach[2] < -0.5 and not np.allclose(pinch.approach, [0, 0, -1], atol=0.1)
+    env.reset(seed=0, options={"model_index": 0, "view_index": 0})
+    *_, final = env.step(pinch.action())
+    assert final["outcome"] == "collision"
     env.reset(seed=0, options={"model_index": 0, "view_index": 0})
     seen = obs["points"][np.isfinite(obs["points"]).all(axis=1)]
     hidden = env.unwrapped.ground_truth_points(20000)
-    assert _in_finger_lanes(seen, best).sum() == 0
-    assert _in_finger_lanes(hidden, best).sum() > 50
+    assert _in_finger_lanes(seen, pinch).sum() == 0
+    assert _in_finger_lanes(hidden, pinch).sum() > 50
 
 
 def _in_finger_lanes(points: np.ndarray, candidate) -> np.ndarray:

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[2]
 SENSITIVE = (
     "tests/grasping/test_planner_reference.py",
     "tests/grasping/test_agents_report.py::"
-    "test_oracle_and_partial_top_down_grasps_hold_an_upright_box_on_any_cpu",
+    "test_oracle_and_partial_view_grasp_an_upright_box_on_any_cpu",
 )
 
 

@@ -3,11 +3,14 @@ the table plane, the closing-region indices, determinism, and bad clouds."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from kdpe_gym.grasping import PlannerConfig, PlannerInputError, plan_grasps, voxelize
 from kdpe_gym.grasping.objects import ModelInfo, ObjectModel, _finish, _frustum, box_model
+from kdpe_gym.grasping.planner import rank_tier
 
 TABLE = 0.8
 COS20 = np.cos(np.radians(20))
@@ -35,8 +38,8 @@ def cylinder_cloud() -> np.ndarray:
 def test_box_top_candidates_are_antipodal_across_its_side_faces(box_cloud) -> None:
     cands = plan_grasps(box_cloud, table_height=TABLE, config=FAST)
     assert len(cands) >= 10
-    scores = [c.score for c in cands]
-    assert scores == sorted(scores, reverse=True)
+    keys = [(rank_tier(c.depth, FAST), -c.score) for c in cands]
+    assert keys == sorted(keys)
     extents = np.array([0.05, 0.08, 0.12])
     for c in cands[:5]:
         assert c.antipodal == 2 and min(c.num_viable) >= 6
@@ -128,3 +131,21 @@ def test_a_cloud_of_the_wrong_shape_is_an_error() -> None:
 def test_config_changes_the_search(box_cloud) -> None:
     few = plan_grasps(box_cloud, table_height=TABLE, config=PlannerConfig(num_samples=10))
     assert 0 < len(few) <= 10 * 8 * 2
+
+
+def test_deep_candidates_rank_before_shallow_ones_and_the_rest_by_score(box_cloud) -> None:
+    """Candidates whose fingertips reach ``min_depth`` come first, each tier by score; with
+    ``min_depth=0`` the ranking is by score alone. A low box gets plans from the shallow tier."""
+    cfg = PlannerConfig(num_samples=60, max_candidates=10_000)
+    ranked = plan_grasps(box_cloud, table_height=TABLE, config=cfg)
+    tiers = [rank_tier(c.depth, cfg) for c in ranked]
+    assert tiers == sorted(tiers) and 0 in tiers and 1 in tiers
+    for tier in (0, 1):
+        scores = [c.score for c, t in zip(ranked, tiers, strict=True) if t == tier]
+        assert scores == sorted(scores, reverse=True)
+    by_score = plan_grasps(box_cloud, table_height=TABLE, config=replace(cfg, min_depth=0.0))
+    assert [c.score for c in by_score] == sorted((c.score for c in ranked), reverse=True)
+    assert rank_tier(0.5, cfg) == 0 and rank_tier(0.49, cfg) == 1
+    low = _on_table(box_model((0.05, 0.08, 0.025)))
+    low_plans = plan_grasps(low, table_height=TABLE, config=cfg)
+    assert low_plans and all(rank_tier(c.depth, cfg) == 1 for c in low_plans)

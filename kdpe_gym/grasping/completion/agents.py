@@ -232,13 +232,17 @@ class ConfidenceCompletionGrasp(CompletionGrasp):
         )
 
     def rank(self, candidates: list, completion: Completion, cloud: np.ndarray) -> list:
-        """Candidates by planner score plus the confidence bonus (ties keep the planner's order)."""
+        """Candidates by the planner's depth tier, then by planner score plus the confidence
+        bonus (ties keep the planner's order)."""
+        from kdpe_gym.grasping.planner import rank_tier
+
         del cloud
+        config = self._planner_options.get("config")
         scored = [
-            (c.score + self.confidence_bonus(c, completion), -i, c)
+            (-rank_tier(c.depth, config), c.score + self.confidence_bonus(c, completion), -i, c)
             for i, c in enumerate(candidates)
         ]
-        return [c for _, _, c in sorted(scored, key=lambda t: (t[0], t[1]), reverse=True)]
+        return [c for *_, c in sorted(scored, key=lambda t: t[:3], reverse=True)]
 
 
 def _completer(context: AgentContext, method: str) -> Completer:
