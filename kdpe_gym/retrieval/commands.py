@@ -43,6 +43,7 @@ def _retrieval_data(args: argparse.Namespace) -> int:
             training_pairs=args.training_pairs,
             training_views=args.training_views,
             training_image_size=args.training_image_size,
+            scene_captions=args.scene_captions,
         )
         started = time.perf_counter()
         root = generate_dataset(
@@ -110,6 +111,12 @@ def register(subparsers: Any) -> None:
         help="images per training scene (positives of each other)",
     )
     p.add_argument("--training-image-size", type=int, default=defaults.training_image_size)
+    p.add_argument(
+        "--scene-captions",
+        type=float,
+        default=defaults.scene_captions,
+        help="share of training images captioned by their context alone (default 0)",
+    )
     group = p.add_mutually_exclusive_group()
     group.add_argument("--resume", action="store_true", help="continue an interrupted run")
     group.add_argument("--overwrite", action="store_true", help="replace an existing dataset")

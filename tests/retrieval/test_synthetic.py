@@ -24,7 +24,7 @@ from kdpe_gym.retrieval.synthetic import (
     load_training_pairs,
     plan_dataset,
 )
-from kdpe_gym.retrieval.synthetic.captions import caption, flippable
+from kdpe_gym.retrieval.synthetic.captions import caption, flippable, scene_caption
 from kdpe_gym.retrieval.synthetic.concepts import ROLES, design_concepts, resembles
 from kdpe_gym.retrieval.synthetic.contexts import (
     HELD_OUT_CONTEXTS,
@@ -67,7 +67,7 @@ def tiny_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return generate_dataset(tmp_path_factory.mktemp("synthetic") / "ds", TINY, progress=False)
 
 
-def test_default_plan_meets_the_issue_targets() -> None:
+def test_default_plan_has_the_benchmark_sizes() -> None:
     plan = plan_dataset(SyntheticConfig())
     assert len(plan.concepts) == 20 and sum(c.chimeric for c in plan.concepts) == 6
     queries = [row for row in plan.rows if not row.negative]
@@ -224,7 +224,30 @@ def test_existing_folders_are_protected(tiny_root: Path, tmp_path: Path) -> None
     assert args.func(args) == 2  # one line on stderr, exit status 2
 
 
+def test_scene_captions_name_the_context_alone_and_default_to_none() -> None:
+    """A share of the training images is captioned by its context alone; support rooms never
+    are; at the default 0 the captions are the ones drawn without the option."""
+    small = SyntheticConfig(training_pairs=2000)
+    plain = plan_dataset(small).training
+    mixed = plan_dataset(replace(small, scene_captions=0.3)).training
+    contexts = {c.label: c for c in (*training_contexts(), *SUPPORT_ROOMS)}
+    alone = [p for p in mixed if p.caption == scene_caption(contexts[p.context])]
+    assert 0.2 * len(mixed) < len(alone) < 0.35 * len(mixed)
+    assert all(contexts[p.context].kind != "support" for p in alone)
+    assert all("*" not in p.caption and "  " not in p.caption for p in alone)
+    assert [(p.file, p.concepts, p.context) for p in mixed] == [
+        (p.file, p.concepts, p.context) for p in plain
+    ]
+    assert not [p for p in plain if p.caption == scene_caption(contexts[p.context])]
+    assert plan_dataset(replace(small, scene_captions=0.0)).training == plain
+    beach = next(c for c in evaluation_contexts() if c.label.startswith("* ") and c.arity == 1)
+    assert scene_caption(beach) == beach.label[2:]
+    assert scene_caption(SUPPORT_ROOMS[0]) is None
+
+
 def test_bad_configs_are_refused() -> None:
+    with pytest.raises(InputError, match="scene_captions"):
+        SyntheticConfig(scene_captions=1.0)
     with pytest.raises(InputError, match="chimeras"):
         SyntheticConfig(concepts=4, chimeras=5)
     with pytest.raises(InputError, match="image_size"):

@@ -11,7 +11,9 @@ caption, drawn from:
   synonym of "toy" (captions naming several concepts use the short forms only);
 - the context's label as the test split writes it, or with a neutral prefix ("a photo of",
   "an image of", "there is") — the context words themselves are never changed, so the
-  vocabulary of the evaluation contexts is the vocabulary training teaches.
+  vocabulary of the evaluation contexts is the vocabulary training teaches;
+- optionally (``SyntheticConfig.scene_captions``), for a share of the images, the context
+  alone (:func:`scene_caption`).
 
 :func:`flippable` says whether a horizontal flip keeps a caption true (not when it speaks of
 left or right, of a mirror image, or of an order in a row).
@@ -19,6 +21,7 @@ left or right, of a mirror image, or of an order in a row).
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -125,6 +128,15 @@ def caption(context: Context, concepts: Sequence[ConceptDesign], rng: np.random.
     for concept in concepts:
         label = label.replace("*", describe(concept, rng, short=len(concepts) > 1), 1)
     return label
+
+
+def scene_caption(context: Context) -> str | None:
+    """A caption of the context alone: its label with the concepts left out ("on a beach"),
+    true of every image shot in it, as web captions often name the scene and not the object.
+    ``None`` for support rooms, whose label says nothing but the concept."""
+    if context.kind == "support":
+        return None
+    return re.sub(r"\s+", " ", context.label.replace("*", " ")).strip()
 
 
 def flippable(context: Context, text: str) -> bool:

@@ -37,7 +37,7 @@ from tqdm import tqdm
 from kdpe_gym.errors import InputError
 from kdpe_gym.retrieval.datasets import dataset_statistics, load_conconchi
 from kdpe_gym.retrieval.synthetic.captions import caption as draw_caption
-from kdpe_gym.retrieval.synthetic.captions import flippable
+from kdpe_gym.retrieval.synthetic.captions import flippable, scene_caption
 from kdpe_gym.retrieval.synthetic.concepts import (
     ConceptDesign,
     design_concepts,
@@ -86,6 +86,9 @@ class SyntheticConfig:
         training_pairs: image–caption pairs of the training set (0: none).
         training_views: images rendered per training scene (the positives of one scene).
         training_image_size: side of the training images in pixels.
+        scene_captions: share of the training images (outside the support rooms) captioned
+            by their context alone (``captions.scene_caption``); 0, the default, names the
+            concepts in every caption and draws the same captions as before the option.
     """
 
     seed: int = 0
@@ -104,6 +107,7 @@ class SyntheticConfig:
     training_pairs: int = 24000
     training_views: int = 2
     training_image_size: int = 96
+    scene_captions: float = 0.0
 
     def __post_init__(self) -> None:
         positive = ("concepts", "images_per_query", "support_images")
@@ -119,6 +123,8 @@ class SyntheticConfig:
         for name in ("image_size", "training_image_size"):
             if getattr(self, name) < 32:
                 raise InputError(f"{name} must be >= 32 pixels, got {getattr(self, name)}")
+        if not 0.0 <= self.scene_captions < 1.0:
+            raise InputError(f"scene_captions must lie in [0, 1), got {self.scene_captions}")
         if self.training_views < 1:
             raise InputError(f"training_views must be >= 1, got {self.training_views}")
         for name in (
@@ -307,6 +313,8 @@ def plan_dataset(config: SyntheticConfig) -> DatasetPlan:
             jobs.append(SceneJob(members, context, files, view_seed(), config.training_image_size))
             for file in files:
                 text = draw_caption(context, members, caption_rng)
+                if config.scene_captions and caption_rng.random() < config.scene_captions:
+                    text = scene_caption(context) or text
                 training.append(
                     TrainingPairPlan(
                         file=file,
@@ -454,7 +462,9 @@ def _prepare_output(out: Path, config: SyntheticConfig, resume: bool, overwrite:
             manifest = read_manifest(out)
             if manifest is None:
                 raise InputError(f"{out} has no {MANIFEST}: nothing to resume; use --overwrite")
-            if manifest.get("config") != config.as_dict():
+            # a manifest written before an option existed holds that option's default
+            stored = {**SyntheticConfig().as_dict(), **(manifest.get("config") or {})}
+            if stored != config.as_dict():
                 raise InputError(
                     f"{out} was generated with another configuration ({manifest.get('config')});"
                     " resume with the same options, or use --overwrite"
