@@ -233,13 +233,19 @@ class ConfidenceCompletionGrasp(CompletionGrasp):
 
     def rank(self, candidates: list, completion: Completion, cloud: np.ndarray) -> list:
         """Candidates by the planner's depth tier, then by planner score plus the confidence
-        bonus (ties keep the planner's order)."""
+        bonus (ties keep the planner's order). Candidates of another planner that carry no
+        ``depth`` all share one tier."""
         from kdpe_gym.grasping.planner import rank_tier
 
         del cloud
         config = self._planner_options.get("config")
+
+        def tier(candidate: Any) -> int:
+            depth = getattr(candidate, "depth", None)
+            return 0 if depth is None else rank_tier(depth, config)
+
         scored = [
-            (-rank_tier(c.depth, config), c.score + self.confidence_bonus(c, completion), -i, c)
+            (-tier(c), c.score + self.confidence_bonus(c, completion), -i, c)
             for i, c in enumerate(candidates)
         ]
         return [c for *_, c in sorted(scored, key=lambda t: t[:3], reverse=True)]

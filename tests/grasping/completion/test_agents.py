@@ -100,6 +100,28 @@ def test_confidence_variant_prefers_the_confident_closing_region() -> None:
     assert weak.act(OBS)[-1] == pytest.approx(0.05)
 
 
+def test_confidence_re_ranking_keeps_the_planners_depth_tiers() -> None:
+    """A deep candidate stays ahead of a shallow one whatever their confidence bonus: the
+    re-ranking sorts within the planner's tiers (``planner.rank_tier``)."""
+
+    @dataclass
+    class DeepCandidate(FakeCandidate):
+        depth: float = 1.0
+
+    def tiered_planner(points, viewpoint=None, table_height=None, seed=0):
+        del points, viewpoint, table_height, seed
+        return [
+            DeepCandidate(1.0, np.arange(0, 10), 0, 0.6),
+            DeepCandidate(1.5, np.arange(90, 100), 1, 0.1),
+        ]
+
+    agent = ConfidenceCompletionGrasp(
+        FixedCompleter(), tiered_planner, confidence_weight=1.0, threshold=0.85
+    )
+    agent.reset(seed=0, info={"table_height": 0.75})
+    assert agent.act(OBS)[-1] == pytest.approx(0.05)  # the deep one, though the other scores more
+
+
 def test_no_candidate_and_empty_view_fall_back_to_a_recorded_failure() -> None:
     agent = CompletionGrasp(FixedCompleter(), lambda *a, **k: [])
     agent.reset(seed=0, info={"table_height": 0.75})
