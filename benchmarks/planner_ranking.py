@@ -22,7 +22,6 @@ successes per rule and split.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
@@ -123,21 +122,15 @@ def main() -> None:
     if args.episodes < 1 or args.workers < 1 or args.chunk < 1:
         parser.error("--episodes, --workers and --chunk must be at least 1")
 
+    from kdpe_gym.benchmark.store import ResultStore, RunDirectoryError
+
     args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / "records.jsonl"
-    records = []
-    if path.exists():
-        lines = path.read_text().splitlines()
-        for k, line in enumerate(lines):
-            try:
-                records.append(json.loads(line))
-            except json.JSONDecodeError:
-                if k < len(lines) - 1:
-                    raise SystemExit(
-                        f"{path}: line {k + 1} is not JSON; move the file away"
-                    ) from None
-        # a run killed mid-write leaves at most a torn last line: those scenes run again
-    path.write_text("".join(json.dumps(r) + "\n" for r in records))
+    store = ResultStore(args.out)
+    store.drop_torn_tail()  # a run killed mid-write: those scenes run again
+    try:
+        records = store.records()
+    except RunDirectoryError as err:  # a line before the last is not JSON
+        raise SystemExit(f"{err}; move the file away") from None
     done = {(r["split"], r["env_seed"]) for r in records}
     tasks = []
     for split in args.splits:
@@ -145,12 +138,10 @@ def main() -> None:
         tasks += [(split, todo[i : i + args.chunk]) for i in range(0, len(todo), args.chunk)]
     from tqdm import tqdm
 
-    with ProcessPoolExecutor(args.workers) as pool, path.open("a") as f:
+    with ProcessPoolExecutor(args.workers) as pool:
         for chunk in tqdm(pool.map(_run_chunk, tasks), total=len(tasks), desc="scenes"):
-            for record in chunk:
-                f.write(json.dumps(record) + "\n")
-                records.append(record)
-            f.flush()
+            store.extend(chunk)
+            records.extend(chunk)
     wanted = set(range(args.start, args.start + args.episodes))
     print(table([r for r in records if r["env_seed"] in wanted], args.splits))
 

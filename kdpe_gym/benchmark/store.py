@@ -89,13 +89,14 @@ class ResultStore:
                     f"cannot resume {store.run_dir}: the run was started with different "
                     f"settings ({', '.join(changed)}); use another --out or --overwrite"
                 )
-            store._drop_torn_tail()
+            store.drop_torn_tail()
         else:
             store.path.unlink(missing_ok=True)
             config.save(config_path)
         return store
 
-    def _drop_torn_tail(self) -> None:
+    def drop_torn_tail(self) -> None:
+        """Cut a torn final line (the process died mid-write), so appends start on a new line."""
         if not self.path.exists():
             return
         data = self.path.read_bytes()

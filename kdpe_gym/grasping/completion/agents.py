@@ -235,10 +235,10 @@ class ConfidenceCompletionGrasp(CompletionGrasp):
         """Candidates by the planner's depth tier, then by planner score plus the confidence
         bonus (ties keep the planner's order). Candidates of another planner that carry no
         ``depth`` all share one tier."""
-        from kdpe_gym.grasping.planner import rank_tier
+        from kdpe_gym.grasping.planner import PlannerConfig, rank_tier
 
         del cloud
-        config = self._planner_options.get("config")
+        config = self._planner_options.get("config") or PlannerConfig()
 
         def tier(candidate: Any) -> int:
             depth = getattr(candidate, "depth", None)
