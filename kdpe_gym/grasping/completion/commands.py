@@ -64,7 +64,7 @@ def _completion_data(args: argparse.Namespace) -> int:
 
 
 def _train_completion(args: argparse.Namespace) -> int:
-    from kdpe_gym.grasping.completion.presets import get_preset
+    from kdpe_gym.grasping.completion.presets import get_preset, widened_hyper
     from kdpe_gym.grasping.completion.training import train_completion
 
     preset = get_preset(args.method, args.preset)
@@ -72,6 +72,12 @@ def _train_completion(args: argparse.Namespace) -> int:
         if args.method != "hyper":
             raise InputError("--bias-spread applies to --method hyper only")
         preset = preset.with_overrides(model=replace(preset.model, bias_spread=args.bias_spread))
+    if args.encoder_width is not None or args.implicit_dims is not None:
+        if args.method != "hyper":
+            raise InputError("--encoder-width and --implicit-dims apply to --method hyper only")
+        preset = preset.with_overrides(
+            model=widened_hyper(preset.model, args.encoder_width, args.implicit_dims)
+        )
     preset = preset.with_overrides(
         steps=args.steps,
         batch_size=args.batch_size,
@@ -82,6 +88,7 @@ def _train_completion(args: argparse.Namespace) -> int:
         label_voxel=args.label_voxel,
         encoder_lr=args.encoder_lr,
         warmup_steps=args.warmup_steps,
+        off_cube=args.off_cube,
     )
     result = train_completion(
         args.data,
@@ -101,6 +108,19 @@ def _train_completion(args: argparse.Namespace) -> int:
         f"{result.cpu_seconds / 60:.1f} training CPU-min)"
     )
     return 0
+
+
+def _int_tuple(text: str) -> tuple[int, ...]:
+    """``"64,64,64"`` → ``(64, 64, 64)``; argparse reports anything else in one line."""
+    try:
+        values = tuple(int(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated integers, got {text!r}"
+        ) from None
+    if not values or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"expected positive widths, got {text!r}")
+    return values
 
 
 def _parse_models(text: str) -> list[tuple[str, str]]:
@@ -229,6 +249,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         type=float,
         help="hyper: start the implicit network's first-layer breakpoints this far out "
         "(HyperConfig.bias_spread; default 0)",
+    )
+    train.add_argument(
+        "--off-cube",
+        choices=("clamp", "resample"),
+        help="near-surface queries pushed out of the unit cube: clamp onto its faces "
+        "(default) or draw their offset again",
+    )
+    train.add_argument(
+        "--encoder-width",
+        type=float,
+        help="hyper: scale the encoder's widths (grouper, transformer, global head) by this factor",
+    )
+    train.add_argument(
+        "--implicit-dims",
+        type=_int_tuple,
+        help="hyper: hidden widths of the generated implicit network, e.g. 64,64,64",
     )
     train.add_argument("--save-every", type=int, help="steps between checkpoints")
     train.add_argument(

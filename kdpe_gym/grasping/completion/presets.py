@@ -23,6 +23,7 @@ from kdpe_gym.grasping.completion.models.varley import VarleyConfig
 METHODS = ("hyper", "varley", "usn")
 PRESET_NAMES = ("paper", "cpu-small")
 LABEL_UNITS = ("normalised", "metres")
+OFF_CUBE_RULES = ("clamp", "resample")
 ModelConfig = HyperConfig | VarleyConfig | USNConfig
 
 
@@ -79,6 +80,11 @@ class CompletionPreset:
         encoder_lr: ``hyper``: the encoder's own rate (grouper, transformer, global head),
             the hypernetwork's heads keeping ``lr``; ``None``: ``lr`` for every parameter.
         warmup_steps: every rate rises linearly from 0 over this many steps (0: none).
+        off_cube: what becomes of a near-surface query whose offset takes it out of the unit
+            cube: ``"clamp"`` (the default, as the reference code) moves it onto the nearest
+            face, where the normalised frame puts the objects' end faces, so the faces collect
+            extra off-surface labels; ``"resample"`` draws its offset again until it lands
+            inside.
     """
 
     name: str
@@ -99,12 +105,17 @@ class CompletionPreset:
     seed: int = 0
     encoder_lr: float | None = None
     warmup_steps: int = 0
+    off_cube: str = "clamp"
 
     def __post_init__(self) -> None:
         if self.encoder_lr is not None and self.method != "hyper":
             raise InputError(f"encoder_lr applies to the hyper method only, not {self.method!r}")
         if self.warmup_steps < 0:
             raise InputError(f"warmup_steps must be >= 0, got {self.warmup_steps}")
+        if self.off_cube not in OFF_CUBE_RULES:
+            raise InputError(
+                f"unknown off-cube rule {self.off_cube!r}; choose one of {OFF_CUBE_RULES}"
+            )
         if self.label_units not in LABEL_UNITS:
             raise InputError(
                 f"unknown label units {self.label_units!r}; choose one of {LABEL_UNITS}"
@@ -184,6 +195,31 @@ PRESETS: dict[tuple[str, str], CompletionPreset] = {
         save_every=250,
     ),
 }
+
+
+def widened_hyper(
+    model: HyperConfig,
+    encoder_width: float | None = None,
+    implicit_dims: tuple[int, ...] | None = None,
+) -> HyperConfig:
+    """``model`` with its encoder's widths (grouper channels, transformer width, global head)
+    scaled by ``encoder_width`` and/or its generated implicit network's hidden widths set to
+    ``implicit_dims``: the capacity ablations. The transformer width is rounded to a multiple
+    of its heads, the other widths to multiples of 4 (the grouper's group count)."""
+    if encoder_width is not None and encoder_width <= 0:
+        raise InputError(f"encoder width factor must be > 0, got {encoder_width}")
+    changes: dict[str, Any] = {}
+    if encoder_width is not None:
+
+        def scaled(width: int, multiple: int = 4) -> int:
+            return max(multiple, round(width * encoder_width / multiple) * multiple)
+
+        changes["grouper_channels"] = tuple(scaled(c) for c in model.grouper_channels)
+        changes["embed_dim"] = scaled(model.embed_dim, model.num_heads)
+        changes["global_dims"] = tuple(scaled(d) for d in model.global_dims)
+    if implicit_dims is not None:
+        changes["implicit_dims"] = tuple(implicit_dims)
+    return replace(model, **changes)
 
 
 def get_preset(method: str, name: str) -> CompletionPreset:

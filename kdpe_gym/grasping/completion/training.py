@@ -74,9 +74,32 @@ def sample_queries(
     picks = torch.randint(points, (batch, on_surface + noisy), generator=generator)
     anchors = torch.gather(complete, 1, picks.unsqueeze(-1).expand(-1, -1, 3))
     offsets = torch.randn(batch, noisy, 3, generator=generator) * preset.noise_std
-    anchors = torch.cat([anchors[:, :on_surface], anchors[:, on_surface:] + offsets], dim=1)
+    noisy_points = anchors[:, on_surface:] + offsets
+    if preset.off_cube == "resample":
+        noisy_points = _redraw_outside(noisy_points, anchors[:, on_surface:], preset, generator)
+    anchors = torch.cat([anchors[:, :on_surface], noisy_points], dim=1)
     box = torch.rand(batch, uniform, 3, generator=generator) - 0.5
     return torch.cat([anchors, box], dim=1).clamp(-0.5, 0.5)
+
+
+def _redraw_outside(
+    points: torch.Tensor,
+    anchors: torch.Tensor,
+    preset: CompletionPreset,
+    generator: torch.Generator,
+    attempts: int = 32,
+) -> torch.Tensor:
+    """``points`` with every one outside the unit cube given a new offset from its anchor,
+    drawn until it lands inside (after ``attempts`` rounds the few left are clamped)."""
+    points = points.clone()
+    for _ in range(attempts):
+        outside = (points.abs() > 0.5).any(dim=-1)
+        count = int(outside.sum())
+        if count == 0:
+            break
+        offsets = torch.randn(count, 3, generator=generator) * preset.noise_std
+        points[outside] = anchors[outside] + offsets
+    return points
 
 
 def near_surface_labels(

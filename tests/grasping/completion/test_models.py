@@ -8,9 +8,11 @@ import dataclasses
 import pytest
 import torch
 
+from kdpe_gym.errors import InputError
 from kdpe_gym.grasping.completion.checkpoints import new_model
 from kdpe_gym.grasping.completion.models.hyper import HyperCompletion, HyperConfig
 from kdpe_gym.grasping.completion.models.usn import seeded_dropout
+from kdpe_gym.grasping.completion.presets import get_preset, widened_hyper
 from tests.grasping.completion.conftest import TINY_POINTS, tiny_preset
 
 
@@ -95,3 +97,20 @@ def test_bias_spread_moves_the_first_layer_breakpoints_out_from_the_origin() -> 
     assert 0.15 < spread < 0.4  # |u| uniform on [0, 0.5]: median 0.25, widened by |w|'s spread
     with pytest.raises(ValueError, match="bias_spread"):
         dataclasses.replace(base, bias_spread=-1.0)
+
+
+def test_widened_hyper_scales_the_encoder_and_sets_the_implicit_widths() -> None:
+    base = get_preset("hyper", "cpu-small").model
+    wide = widened_hyper(base, encoder_width=2.0)
+    assert wide.grouper_channels == tuple(2 * c for c in base.grouper_channels)
+    assert wide.embed_dim == 2 * base.embed_dim and wide.global_dims == (512, 512)
+    assert wide.implicit_dims == base.implicit_dims
+    odd = widened_hyper(base, encoder_width=1.3)
+    assert odd.embed_dim % odd.num_heads == 0 and all(c % 4 == 0 for c in odd.grouper_channels)
+    deep = widened_hyper(tiny_preset("hyper").model, implicit_dims=(64, 64))
+    model = HyperCompletion(deep)
+    assert model.layer_dims == (3, 64, 64, 1)
+    logits = model(torch.rand(2, TINY_POINTS, 3) - 0.5, torch.rand(2, 10, 3) - 0.5)
+    assert logits.shape == (2, 10)
+    with pytest.raises(InputError, match="width factor must be > 0"):
+        widened_hyper(base, encoder_width=0)

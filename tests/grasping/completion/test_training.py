@@ -208,3 +208,40 @@ def test_cpu_budget_snapshots_and_calibration_shapes(
     assert again.step == 1
     with pytest.raises(InputError, match="CPU budget"):
         train_completion(tiny_dataset, tmp_path / "c", preset, progress=False, cpu_budget=0)
+
+
+def test_resampled_near_surface_queries_stay_inside_without_piling_onto_the_faces() -> None:
+    # A surface on the cube's top face, as the normalised frame puts an object's end face.
+    surface = torch.rand(1, 4000, 3) - 0.5
+    surface[..., 2] = 0.5
+    clamped = sample_queries(surface, 4000, tiny_preset("hyper"), torch.Generator().manual_seed(0))
+    resample = replace(tiny_preset("hyper"), off_cube="resample")
+    redrawn = sample_queries(surface, 4000, resample, torch.Generator().manual_seed(0))
+    noisy = slice(2000, 3600)  # surface 0.5, noisy 0.4, uniform 0.1 of the queries
+    assert redrawn.abs().max() <= 0.5
+    on_face = lambda q: float((q[0, noisy, 2] == 0.5).float().mean())  # noqa: E731
+    assert on_face(clamped) > 0.4  # half the offsets point outward and are clamped onto the face
+    assert on_face(redrawn) == 0.0
+    torch.testing.assert_close(redrawn[0, :2000], clamped[0, :2000])  # on-surface ones unchanged
+    again = sample_queries(surface, 4000, resample, torch.Generator().manual_seed(0))
+    assert torch.equal(again, redrawn)
+
+
+def test_unknown_off_cube_rule_is_refused() -> None:
+    with pytest.raises(InputError, match="off-cube rule 'reflect'"):
+        replace(tiny_preset("hyper"), off_cube="reflect")
+
+
+def test_capacity_options_name_their_problem(
+    tiny_dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from kdpe_gym.cli import main
+
+    base = ["train-completion", "--data", str(tiny_dataset), "--out", str(tmp_path / "m")]
+    with pytest.raises(SystemExit) as exit_info:
+        main([*base, "--method", "hyper", "--implicit-dims", "64,x"])
+    assert exit_info.value.code == 2
+    assert "expected comma-separated integers, got '64,x'" in capsys.readouterr().err
+    assert main([*base, "--method", "usn", "--encoder-width", "2", "--quiet"]) == 2
+    assert "apply to --method hyper only" in capsys.readouterr().err
+    assert not (tmp_path / "m").exists()
