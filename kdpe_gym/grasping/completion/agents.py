@@ -33,13 +33,14 @@ from typing import Any
 import numpy as np
 
 from kdpe_gym.contracts.agent import AgentContext, SB3Predict
-from kdpe_gym.errors import MissingInputError
+from kdpe_gym.errors import InputError, MissingInputError
 from kdpe_gym.grasping.completion.completers import Completer, Completion, completer_from_checkpoint
 from kdpe_gym.grasping.completion.metrics import completion_metrics
 
 Planner = Callable[..., list]
 DEFAULT_TABLE_HEIGHT_KEY = "table_height"
 GT_POINTS = 16384
+FRAMES = ("estimated", "ground-truth")
 
 
 def default_planner() -> Planner:
@@ -68,6 +69,11 @@ class CompletionGrasp(SB3Predict):
         env: the in-process env, read only to score the completion in ``episode_stats``.
         merge_partial: plan on the completion plus the observed points (default: the
             completion alone, as the thesis).
+        frame: ``"estimated"`` (default): the model works in the normalised frame estimated
+            from the visible points, as a robot must; ``"ground-truth"``: in the env's frame
+            of the complete object (privileged; it measures how much of the completion's error
+            is the estimated frame, as the thesis' dataset protocol does). Bench option
+            ``--option frame=ground-truth``.
     """
 
     method = "completion"
@@ -79,11 +85,17 @@ class CompletionGrasp(SB3Predict):
         *,
         env: Any = None,
         merge_partial: bool = False,
+        frame: str = "estimated",
     ) -> None:
+        if frame not in FRAMES:
+            raise InputError(f"unknown completion frame {frame!r}; choose one of {FRAMES}")
+        if frame == "ground-truth" and env is None:
+            raise InputError("frame='ground-truth' needs the in-process env (AgentContext.env)")
         self.completer = completer
         self.planner = planner or default_planner()
         self.env = env
         self.merge_partial = merge_partial
+        self.frame = frame
         self._seed = 0
         self._table_height: float | None = None
         self._stats: dict[str, Any] = {}
@@ -132,7 +144,10 @@ class CompletionGrasp(SB3Predict):
         if len(partial) == 0:
             self._stats = {**stats, "no_candidate": True, "planned": 0, "completed_points": 0}
             return self._empty_grasp()
-        completion = self.completer.complete(partial, seed=self._seed)
+        given = None
+        if self.frame == "ground-truth":
+            given = getattr(self.env, "unwrapped", self.env).normalised_frame()
+        completion = self.completer.complete(partial, seed=self._seed, frame=given)
         self.last_completion = completion
         cloud = (
             np.concatenate([completion.points, partial])
@@ -266,25 +281,33 @@ def _completer(context: AgentContext, method: str) -> Completer:
     return completer
 
 
+def _frame(context: AgentContext) -> str:
+    """The ``frame`` option (see :class:`CompletionGrasp`)."""
+    return str(context.options.get("frame", "estimated"))
+
+
 def build_varley(context: AgentContext) -> CompletionGrasp:
     """Varley et al. completion + planner (``context.artifact``: a varley checkpoint)."""
-    return CompletionGrasp(_completer(context, "varley"), env=context.env)
+    return CompletionGrasp(_completer(context, "varley"), env=context.env, frame=_frame(context))
 
 
 def build_usn(context: AgentContext) -> CompletionGrasp:
     """USN completion (Monte-Carlo dropout mean) + planner (``context.artifact``: a usn
     checkpoint)."""
-    return CompletionGrasp(_completer(context, "usn"), env=context.env)
+    return CompletionGrasp(_completer(context, "usn"), env=context.env, frame=_frame(context))
 
 
 def build_hyper(context: AgentContext) -> CompletionGrasp:
     """HyperCompletion + gradient sampling + planner (``context.artifact``: a hyper checkpoint)."""
-    return CompletionGrasp(_completer(context, "hyper"), env=context.env)
+    return CompletionGrasp(_completer(context, "hyper"), env=context.env, frame=_frame(context))
 
 
 def build_hyper_confidence(context: AgentContext) -> ConfidenceCompletionGrasp:
     """As :func:`build_hyper`, candidates re-ranked by confidence (option ``confidence_weight``)."""
     weight = float(context.options.get("confidence_weight", 1.0))
     return ConfidenceCompletionGrasp(
-        _completer(context, "hyper"), env=context.env, confidence_weight=weight
+        _completer(context, "hyper"),
+        env=context.env,
+        confidence_weight=weight,
+        frame=_frame(context),
     )

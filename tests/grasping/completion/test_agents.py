@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from kdpe_gym.contracts.agent import Agent, AgentContext
-from kdpe_gym.errors import MissingInputError
+from kdpe_gym.errors import InputError, MissingInputError
 from kdpe_gym.grasping.agents import empty_grasp
 from kdpe_gym.grasping.completion.agents import (
     CompletionGrasp,
@@ -164,3 +164,38 @@ def test_builders_need_a_checkpoint(tmp_path: Path) -> None:
         build_hyper(AgentContext(method="hyper"))
     with pytest.raises(MissingInputError, match="train one"):
         build_hyper_confidence(AgentContext(method="hyper-confidence", artifact=str(tmp_path)))
+
+
+class FrameEnv:
+    """Just enough of the grasp env for the ground-truth frame option."""
+
+    frame = NormalisedFrame((0.1, 0.0, 0.8), 0.2)
+
+    def normalised_frame(self) -> NormalisedFrame:
+        return self.frame
+
+    def ground_truth_points(self, count: int) -> np.ndarray:
+        return np.zeros((count, 3)) + np.array([0.1, 0.0, 0.8])
+
+
+class RecordingCompleter(FixedCompleter):
+    def __init__(self) -> None:
+        super().__init__()
+        self.frames: list = []
+
+    def complete(self, partial, seed=0, frame=None) -> Completion:
+        self.frames.append(frame)
+        return super().complete(partial, seed, frame)
+
+
+def test_the_ground_truth_frame_option_hands_the_envs_frame_to_the_completer() -> None:
+    estimated, given = RecordingCompleter(), RecordingCompleter()
+    for completer, frame in ((estimated, "estimated"), (given, "ground-truth")):
+        agent = CompletionGrasp(completer, fake_planner, env=FrameEnv(), frame=frame)
+        agent.reset(seed=1, info={"table_height": 0.75})
+        agent.act(OBS)
+    assert estimated.frames == [None] and given.frames == [FrameEnv.frame]
+    with pytest.raises(InputError, match="unknown completion frame 'world'"):
+        CompletionGrasp(FixedCompleter(), fake_planner, env=FrameEnv(), frame="world")
+    with pytest.raises(InputError, match="needs the in-process env"):
+        CompletionGrasp(FixedCompleter(), fake_planner, frame="ground-truth")

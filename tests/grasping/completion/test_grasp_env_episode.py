@@ -45,11 +45,15 @@ def test_completion_agents_run_an_episode_and_report_completion_metrics(
             tiny_dataset, tmp_path / method, preset, progress=False
         ).out
     env = gym.make(ENV_ID, split="train", num_points=256)
-    for builder, method in ((build_hyper_confidence, "hyper"), (build_varley, "varley")):
+    runs = (
+        (build_hyper_confidence, "hyper", "estimated"),
+        (build_varley, "varley", "ground-truth"),
+    )
+    for builder, method, frame in runs:
         context = AgentContext(
             method=method,
             artifact=str(checkpoints[method]),
-            options={"voxel_threshold": 0.3},
+            options={"voxel_threshold": 0.3, "frame": frame},
             env=env,
         )
         agent = builder(context)
@@ -69,6 +73,9 @@ def test_completion_agents_run_an_episode_and_report_completion_metrics(
         assert {"completion_seconds", "completed_points", "no_candidate"} <= set(stats)
         if stats["completed_points"]:
             assert 0.0 <= stats["jaccard"] <= 1.0
+        if frame == "ground-truth":
+            used, truth = agent.last_completion.frame, env.unwrapped.normalised_frame()
+            assert np.array_equal(used.center, truth.center) and used.scale == truth.scale
     env.close()
 
 
