@@ -35,6 +35,7 @@ import numpy as np
 from kdpe_gym.contracts.agent import AgentContext, SB3Predict
 from kdpe_gym.errors import InputError, MissingInputError
 from kdpe_gym.grasping.completion.completers import Completer, Completion, completer_from_checkpoint
+from kdpe_gym.grasping.completion.frame import NormalisedFrame
 from kdpe_gym.grasping.completion.metrics import completion_metrics
 
 Planner = Callable[..., list]
@@ -146,7 +147,8 @@ class CompletionGrasp(SB3Predict):
             return self._empty_grasp()
         given = None
         if self.frame == "ground-truth":
-            given = getattr(self.env, "unwrapped", self.env).normalised_frame()
+            truth = getattr(self.env, "unwrapped", self.env).normalised_frame()
+            given = NormalisedFrame(tuple(float(c) for c in truth.center), float(truth.scale))
         completion = self.completer.complete(partial, seed=self._seed, frame=given)
         self.last_completion = completion
         cloud = (

@@ -20,6 +20,7 @@ from kdpe_gym.grasping.completion.agents import (
 )
 from kdpe_gym.grasping.completion.completers import Completion
 from kdpe_gym.grasping.completion.frame import NormalisedFrame
+from kdpe_gym.grasping.views import NormalisedFrame as EnvFrame
 
 
 class FixedCompleter:
@@ -169,9 +170,9 @@ def test_builders_need_a_checkpoint(tmp_path: Path) -> None:
 class FrameEnv:
     """Just enough of the grasp env for the ground-truth frame option."""
 
-    frame = NormalisedFrame((0.1, 0.0, 0.8), 0.2)
+    frame = EnvFrame(np.array([0.1, 0.0, 0.8]), 0.2)
 
-    def normalised_frame(self) -> NormalisedFrame:
+    def normalised_frame(self) -> EnvFrame:
         return self.frame
 
     def ground_truth_points(self, count: int) -> np.ndarray:
@@ -194,7 +195,8 @@ def test_the_ground_truth_frame_option_hands_the_envs_frame_to_the_completer() -
         agent = CompletionGrasp(completer, fake_planner, env=FrameEnv(), frame=frame)
         agent.reset(seed=1, info={"table_height": 0.75})
         agent.act(OBS)
-    assert estimated.frames == [None] and given.frames == [FrameEnv.frame]
+    assert estimated.frames == [None]
+    assert given.frames == [NormalisedFrame((0.1, 0.0, 0.8), 0.2)]  # the completers' own class
     with pytest.raises(InputError, match="unknown completion frame 'world'"):
         CompletionGrasp(FixedCompleter(), fake_planner, env=FrameEnv(), frame="world")
     with pytest.raises(InputError, match="needs the in-process env"):

@@ -47,6 +47,7 @@ def test_completion_agents_run_an_episode_and_report_completion_metrics(
     env = gym.make(ENV_ID, split="train", num_points=256)
     runs = (
         (build_hyper_confidence, "hyper", "estimated"),
+        (build_hyper_confidence, "hyper", "ground-truth"),  # the env's frame is float64
         (build_varley, "varley", "ground-truth"),
     )
     for builder, method, frame in runs:
