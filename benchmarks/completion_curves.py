@@ -16,6 +16,12 @@ percentile-bootstrap interval per split.
 
 Scores are kept in ``--out`` as they come (written atomically), so an interrupted call resumes
 where it stopped and a second call only scores what is new.
+
+``--scoring preset`` (default) samples each HyperCompletion model as its preset does (``cpu-small``:
+8192 start points, 4096 output points), as the grasp env's completers do; ``--scoring eval``
+samples it as ``kdpe-gym eval-completion`` does (32768 start points, 16384 output points, the
+thesis' evaluation size). Voxel models are scored the same way under both. One ``--out`` file
+holds one scoring.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ import torch
 
 from kdpe_gym.errors import InputError
 from kdpe_gym.grasping.completion.checkpoints import read_config
+from kdpe_gym.grasping.completion.commands import EVAL_OUTPUT_POINTS, EVAL_START_POINTS
 from kdpe_gym.grasping.completion.completers import completer_from_checkpoint
 from kdpe_gym.grasping.completion.evaluation import evaluate_on_dataset
 from kdpe_gym.grasping.completion.sources import SPLITS
@@ -51,7 +58,7 @@ def _runs(text: str) -> dict[str, Path]:
 def _load(path: Path | None) -> dict:
     if path is not None and path.is_file():
         return json.loads(path.read_text())
-    return {"curves": {}, "final": {}}
+    return {"curves": {}, "final": {}, "scoring": None}
 
 
 def _save(path: Path | None, results: dict) -> None:
@@ -74,8 +81,14 @@ def _points(run: Path) -> list[tuple[int, float, Path]]:
     return found
 
 
-def _score(folder: Path, data: Path, split: str, limit: int) -> list[dict]:
-    completer = completer_from_checkpoint(folder)
+SCORINGS = {
+    "preset": {},
+    "eval": {"start_points": EVAL_START_POINTS, "output_points": EVAL_OUTPUT_POINTS},
+}
+
+
+def _score(folder: Path, data: Path, split: str, limit: int, scoring: str) -> list[dict]:
+    completer = completer_from_checkpoint(folder, SCORINGS[scoring])
     return evaluate_on_dataset(completer, data, (split,), limit, progress=False)
 
 
@@ -89,7 +102,7 @@ def curves(args: argparse.Namespace, runs: dict[str, Path], results: dict) -> No
         if str(step) not in results["curves"].get(name, {})
     ]
     for name, step, cpu, folder in tqdm(todo, desc="snapshots", disable=args.quiet):
-        records = _score(folder, args.data, args.curve_split, args.limit)
+        records = _score(folder, args.data, args.curve_split, args.limit, args.scoring)
         threshold = read_config(folder)["calibration"]
         results["curves"].setdefault(name, {})[str(step)] = {
             "cpu_seconds": cpu,
@@ -142,7 +155,7 @@ def final(args: argparse.Namespace, runs: dict[str, Path], results: dict) -> Non
         for split in SPLITS:
             key = f"{name}/{split}"
             if key not in results["final"]:
-                records = _score(run, args.data, split, args.final_limit)
+                records = _score(run, args.data, split, args.final_limit, args.scoring)
                 results["final"][key] = [r["jaccard"] for r in records]
                 _save(args.out, results)
     names = list(runs)
@@ -176,16 +189,25 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--out", type=Path, help="JSON file of the scores (resumable)")
     parser.add_argument("--plot", type=Path, help="PNG of the learning curves")
+    parser.add_argument(
+        "--scoring", choices=tuple(SCORINGS), default="preset", help="HyperCompletion's sampler"
+    )
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args()
     try:
         runs = _runs(args.runs)
         for run in runs.values():
             read_config(run)
+        results = _load(args.out)
+        stored = results.get("scoring", "preset")  # files older than the option: preset
+        if stored is not None and stored != args.scoring:
+            raise InputError(
+                f"{args.out} holds --scoring {stored} scores; pass that or another --out"
+            )
+        results["scoring"] = args.scoring
     except InputError as error:
         sys.exit(f"completion_curves: error: {error}")
     torch.set_num_threads(args.threads)
-    results = _load(args.out)
     curves(args, runs, results)
     if args.plot:
         plot(args.plot, runs, results, args.curve_split)
