@@ -71,6 +71,7 @@ nav:
       - experiments/2026-12-22-completion-equal-compute.md
       - experiments/2026-12-22-retrieval-pretraining.md
       - experiments/2026-12-23-retrieval-scene-captions.md
+      - experiments/2026-12-23-completion-ablations-frame.md
       - experiments/2026-12-22-colour-shift-reproducibility.md
   - API reference:
       - api/index.md
